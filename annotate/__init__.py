@@ -1,0 +1,1 @@
+"""Keyframe proposals, the annotation store and review in Rerun (issue: annotation)."""

@@ -1,0 +1,37 @@
+"""The pipeline's commands, mounted on the root `grm` app."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from grm.contracts import EPISODES, ContractError
+from grm.corpus import Corpus
+from grm.progress import console
+from pipeline.ingest.cli import ingest_app
+from pipeline.summary import print_summary, summarize
+
+
+def summary(
+    corpus: Annotated[Path, typer.Option("--corpus", "-c", help="Corpus directory.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON instead of tables.")] = False,
+) -> None:
+    """Show what a corpus holds: episodes, frames and hours per source, splits, outcomes, tasks, quarantine."""
+    try:
+        table = Corpus(corpus).read(EPISODES)
+    except (FileNotFoundError, ContractError) as exc:
+        console.print(f"[bold red]error:[/] {exc}")
+        raise typer.Exit(2) from exc
+    result = summarize(table)
+    if as_json:
+        typer.echo(json.dumps(result, indent=2))
+    else:
+        print_summary(result, console, f"Corpus {corpus}")
+
+
+def register(app: typer.Typer) -> None:
+    app.add_typer(ingest_app, name="ingest")
+    app.command("summary")(summary)

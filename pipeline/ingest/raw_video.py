@@ -1,0 +1,131 @@
+"""Raw per-camera video episodes, the input layout of the authors' pipeline:
+
+    ROOT/task_instruction.json          ["canonical task", "paraphrase", ...]  (shared)
+    ROOT/episode_*/<camera>.mp4         one file per camera
+    ROOT/episode_*/annotated_keyframes.json
+        [{"anotation": "...", "start_frame_id": 8, "end_frame_id": 147}, ...]
+
+An episode directory may carry its own task_instruction.json, which wins over the shared one.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from grm.frames import VideoSegment
+from pipeline.ingest.candidate import CameraVideo, EpisodeCandidate, resolve_task
+from pipeline.ingest.source import SourceError, SourceSpec
+
+VIDEO_SUFFIXES = (".mp4", ".mkv", ".mov", ".avi", ".webm")
+TASK_FILE = "task_instruction.json"
+KEYFRAMES_FILE = "annotated_keyframes.json"
+
+
+class MetadataError(ValueError):
+    """A metadata file exists but cannot be used."""
+
+
+def _camera_files(episode_dir: Path) -> dict[str, Path]:
+    return {p.stem: p for p in sorted(episode_dir.iterdir()) if p.suffix.lower() in VIDEO_SUFFIXES}
+
+
+def read_task_texts(path: Path) -> list[str]:
+    """A task file holds a list of paraphrases (the first is canonical) or a single string."""
+    try:
+        value = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise MetadataError(f"{path}: unreadable task file ({exc})") from exc
+    if isinstance(value, str):
+        value = [value]
+    if not isinstance(value, list) or not all(isinstance(t, str) for t in value):
+        raise MetadataError(f"{path}: expected a list of task strings, got {type(value).__name__}")
+    return value
+
+
+def read_keyframes(path: Path) -> list[dict]:
+    """Sub-task segments as written by the authors' annotation tool (key spelled `anotation`)."""
+    try:
+        value = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise MetadataError(f"{path}: unreadable keyframes ({exc})") from exc
+    if not isinstance(value, list):
+        raise MetadataError(f"{path}: expected a list of segments, got {type(value).__name__}")
+    segments = []
+    for i, item in enumerate(value):
+        name = item.get("anotation", item.get("annotation")) if isinstance(item, dict) else None
+        start = item.get("start_frame_id") if isinstance(item, dict) else None
+        end = item.get("end_frame_id") if isinstance(item, dict) else None
+        if not isinstance(name, str) or type(start) is not int or type(end) is not int:
+            raise MetadataError(
+                f"{path}: segment {i} needs a string 'anotation' and integer "
+                f"'start_frame_id'/'end_frame_id', got {item!r}"
+            )
+        segments.append({"name": name, "start_frame": start, "end_frame": end})
+    return segments
+
+
+def _episode_views(spec: SourceSpec, cameras_seen: set[str]) -> dict[str, str]:
+    """camera -> view for this source, checked once for all episodes."""
+    if spec.views:
+        return dict(spec.views)
+    views = {camera: spec.view_of(camera) for camera in sorted(cameras_seen)}
+    unnamed = [camera for camera, view in views.items() if view is None]
+    if unnamed:
+        hint = " ".join(f"--view {camera}=VIEW" for camera in unnamed)
+        raise SourceError(
+            f"{spec.root}: camera(s) {unnamed} are not canonical view names; map them ({hint}) "
+            "or with `views:` in the catalog"
+        )
+    return views
+
+
+def raw_video_candidates(spec: SourceSpec) -> list[EpisodeCandidate]:
+    root = spec.root
+    if not root.is_dir():
+        raise SourceError(f"{root}: not a directory")
+    episode_dirs = sorted(p for p in root.glob(spec.episode_glob) if p.is_dir())
+    if not episode_dirs:
+        raise SourceError(f"{root}: no episode directories matching {spec.episode_glob!r}")
+    files = {d.name: _camera_files(d) for d in episode_dirs}
+    views = _episode_views(spec, {camera for cams in files.values() for camera in cams})
+
+    shared_texts: list[str] = []
+    shared_problem = None
+    if (root / TASK_FILE).exists():
+        try:
+            shared_texts = read_task_texts(root / TASK_FILE)
+        except MetadataError as exc:
+            shared_problem = str(exc)
+
+    candidates = []
+    for episode_dir in episode_dirs:
+        cand = EpisodeCandidate(key=episode_dir.name, uri=str(episode_dir.resolve()))
+        problems = [shared_problem] if shared_problem else []
+        present = files[episode_dir.name]
+        if not present:
+            problems.append(f"episode is empty: no video files in {episode_dir}")
+        for camera, view in views.items():
+            if camera in present:
+                segment = VideoSegment(path=str(present[camera].resolve()))
+                cand.cameras.append(CameraVideo(view=view, camera=camera, segment=segment))
+            elif present:
+                problems.append(f"missing camera video {camera!r} (view {view}) in {episode_dir}")
+        texts = shared_texts
+        if (episode_dir / TASK_FILE).exists():
+            try:
+                texts = read_task_texts(episode_dir / TASK_FILE)
+            except MetadataError as exc:
+                problems.append(str(exc))
+        cand.task, cand.task_variants = resolve_task(spec, texts)
+        cand.outcome = spec.outcome
+        keyframes_path = episode_dir / KEYFRAMES_FILE
+        if keyframes_path.exists():
+            try:
+                cand.keyframes = read_keyframes(keyframes_path)
+                cand.keyframes_source = str(keyframes_path.resolve())
+            except MetadataError as exc:
+                problems.append(str(exc))
+        cand.problem = "; ".join(problems) or None
+        candidates.append(cand)
+    return candidates

@@ -1,0 +1,85 @@
+"""What is in a corpus: episodes, frames and hours per source, splits, outcomes, tasks, quarantine."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import polars as pl
+import pyarrow as pa
+from rich import box
+from rich.console import Console
+from rich.table import Table
+
+from grm.vocabulary import OUTCOMES, SPLITS
+
+
+def summarize(episodes: pa.Table) -> dict[str, Any]:
+    """A JSON-able summary of an `episodes.parquet` table."""
+    df = pl.from_arrow(episodes)
+    ok = df.filter(pl.col("status") == "ok")
+    seconds = (ok["n_frames"] / ok["fps"]).sum() if len(ok) else 0.0
+    sources = (
+        df.group_by("source")
+        .agg(
+            pl.col("format").first(),
+            pl.col("domain").first(),
+            pl.col("embodiment").first(),
+            (pl.col("status") == "ok").sum().alias("ok"),
+            (pl.col("status") == "quarantined").sum().alias("quarantined"),
+            pl.col("n_frames").filter(pl.col("status") == "ok").sum().alias("frames"),
+            (pl.col("n_frames") / pl.col("fps")).filter(pl.col("status") == "ok").sum().alias("seconds"),
+            pl.col("views").filter(pl.col("status") == "ok").explode().unique().sort().alias("views"),
+            pl.col("task").filter(pl.col("status") == "ok").n_unique().alias("tasks"),
+            pl.col("dataset_keyframes").filter(pl.col("status") == "ok").is_not_null().sum().alias("with_keyframes"),
+        )
+        .sort("source")
+    )
+    tasks = (
+        ok.group_by("task")
+        .agg(pl.len().alias("episodes"), pl.col("task_variants").explode().drop_nulls().n_unique().alias("variants"))
+        .sort(["episodes", "task"], descending=[True, False])
+    )
+    return {
+        "episodes": len(df),
+        "ok": len(ok),
+        "quarantined": len(df) - len(ok),
+        "frames": int(ok["n_frames"].sum()) if len(ok) else 0,
+        "hours": seconds / 3600,
+        "sources": sources.to_dicts(),
+        "splits": {s: int((ok["split"] == s).sum()) for s in SPLITS},
+        "outcomes": {o: int((ok["outcome"] == o).sum()) for o in OUTCOMES},
+        "tasks": tasks.to_dicts(),
+        "quarantined_episodes": df.filter(pl.col("status") == "quarantined").select("episode_id", "error").to_dicts(),
+    }
+
+
+def print_summary(summary: dict[str, Any], console: Console, title: str) -> None:
+    console.print(
+        f"[bold]{title}[/]: {summary['episodes']} episodes ({summary['ok']} usable, "
+        f"{summary['quarantined']} quarantined), {summary['frames']:,} frames, {summary['hours'] * 60:.1f} min of video"
+    )
+    sources = Table("source", "domain", "embodiment", "usable", "quarantined", "minutes", "views", "keyframes",
+                    title="Sources", box=box.SIMPLE_HEAD)  # fmt: skip
+    for s in summary["sources"]:
+        sources.add_row(
+            s["source"], s["domain"], s["embodiment"], str(s["ok"]), str(s["quarantined"]),
+            f"{s['seconds'] / 60:.1f}", " ".join(s["views"]), f"{s['with_keyframes']} of {s['ok']}",
+        )  # fmt: skip
+    console.print(sources)
+    splits = " · ".join(f"{name} {n}" for name, n in summary["splits"].items())
+    outcomes = " · ".join(f"{name} {n}" for name, n in summary["outcomes"].items())
+    console.print(f"Usable episodes by split: {splits}\nUsable episodes by outcome: {outcomes}")
+    if summary["tasks"]:
+        tasks = Table("task", "episodes", "paraphrases", title="Tasks", box=box.SIMPLE_HEAD)
+        for t in summary["tasks"][:20]:
+            tasks.add_row(t["task"], str(t["episodes"]), str(t["variants"]))
+        if len(summary["tasks"]) > 20:
+            tasks.caption = f"... and {len(summary['tasks']) - 20} more tasks"
+        console.print(tasks)
+    if summary["quarantined_episodes"]:
+        bad = Table(
+            "episode", "why it is quarantined", title="Quarantined", title_style="bold red", box=box.SIMPLE_HEAD
+        )
+        for q in summary["quarantined_episodes"]:
+            bad.add_row(q["episode_id"], q["error"])
+        console.print(bad)

@@ -1,0 +1,94 @@
+"""Catalog files: every mistake is reported with its file and line."""
+
+import textwrap
+
+import pytest
+
+from grm.splits import SplitFractions
+from pipeline.ingest.catalog import CatalogError, load_catalog
+from tests.builders import CATALOGS, FIXTURE, requires_fixture
+
+
+def write(tmp_path, text):
+    path = tmp_path / "catalog.yaml"
+    path.write_text(textwrap.dedent(text))
+    (tmp_path / "data").mkdir(exist_ok=True)
+    return path
+
+
+def test_good_catalog_resolves_paths_relative_to_the_file(tmp_path):
+    path = write(
+        tmp_path,
+        """\
+        splits: {val: 0.1, test: 0}
+        sources:
+          - name: my-robot
+            format: lerobot
+            root: data
+            views: {observation.images.cam: front}
+            domain: sim
+            weight: 2
+            task_keys: [language_instruction]
+            task_variants: {pick the cup: [grab the cup]}
+        """,
+    )
+    catalog = load_catalog(path)
+    [spec] = catalog.sources
+    assert spec.root == (tmp_path / "data").resolve()
+    assert (spec.name, spec.domain, spec.weight, spec.task_keys) == ("my-robot", "sim", 2.0, ("language_instruction",))
+    assert spec.views == {"observation.images.cam": "front"}
+    assert spec.task_variants == {"pick the cup": ["grab the cup"]}
+    assert catalog.splits == SplitFractions(val=0.1, test=0.0)
+
+
+@pytest.mark.parametrize(
+    ("body", "line", "message"),
+    [
+        ("    viewz: {a: front}\n", 5, "unknown key 'viewz' in source (valid: "),
+        ("    views: {cam: frontal}\n", 5, "camera 'cam': 'frontal' is not a canonical view"),
+        ("    domain: space\n", 5, "domain 'space' is not one of real, sim, human"),
+        ("    weight: heavy\n", 5, "weight must be"),
+        ("    weight: 0\n", 2, "weight must be positive"),
+        ("    task_keys: lang\n", 5, "task_keys must be a list of strings"),
+        ("    name: again\n", 5, "duplicate key 'name' in source"),
+    ],
+)
+def test_mistakes_name_file_and_line(tmp_path, body, line, message):
+    path = write(tmp_path, "sources:\n  - name: a\n    format: raw_video\n    root: data\n" + body)
+    with pytest.raises(CatalogError) as err:
+        load_catalog(path)
+    assert str(err.value).startswith(f"{path}:{line}: ")
+    assert message in str(err.value)
+
+
+def test_missing_root_missing_key_bad_yaml_and_duplicates(tmp_path):
+    path = write(tmp_path, "sources:\n  - name: a\n    format: raw_video\n    root: nowhere\n")
+    with pytest.raises(CatalogError, match=rf"{path}:4: source 'a': root .*nowhere does not exist"):
+        load_catalog(path)
+    path = write(tmp_path, "sources:\n  - name: a\n    format: raw_video\n")
+    with pytest.raises(CatalogError, match=rf"{path}:2: source is missing required key 'root'"):
+        load_catalog(path)
+    path = write(tmp_path, "sources:\n  - name: a\n   format: [\n")
+    with pytest.raises(CatalogError, match=rf"{path}:3: invalid YAML"):
+        load_catalog(path)
+    twice = "  - name: a\n    format: raw_video\n    root: data\n"
+    path = write(tmp_path, "sources:\n" + twice + twice)
+    with pytest.raises(CatalogError, match=rf"{path}:5: source name 'a' already used on line 2"):
+        load_catalog(path)
+    path = write(tmp_path, "source: []\n")
+    with pytest.raises(CatalogError, match=rf"{path}:1: unknown key 'source' in catalog"):
+        load_catalog(path)
+
+
+def test_root_override_replaces_a_missing_root(tmp_path):
+    path = write(tmp_path, "sources:\n  - name: a\n    format: raw_video\n    root: nowhere\n")
+    [spec] = load_catalog(path, {"a": tmp_path / "data"}).sources
+    assert spec.root == (tmp_path / "data").resolve()
+    with pytest.raises(CatalogError, match=r"--root given for source\(s\) \['b'\] not in the catalog"):
+        load_catalog(path, {"a": tmp_path / "data", "b": tmp_path})
+
+
+@requires_fixture
+def test_embedded_default_catalog_points_at_the_fixture():
+    [spec] = load_catalog(CATALOGS / "robo-dopamine-example.yaml").sources
+    assert spec.root == FIXTURE.resolve() and spec.format == "raw_video"

@@ -23,3 +23,8 @@ def progress_bar() -> Progress:
         console=console,
         transient=False,
     )
+
+
+def print_error(message: object) -> None:
+    """An error line, never wrapped: paths and commands in it stay copy-pasteable."""
+    console.print(f"[bold red]error:[/] {message}", soft_wrap=True, highlight=False)

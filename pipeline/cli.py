@@ -10,7 +10,8 @@ import typer
 
 from grm.contracts import EPISODES, ContractError
 from grm.corpus import Corpus
-from grm.progress import console
+from grm.progress import console, print_error
+from pipeline.datagen.cli import datagen_app
 from pipeline.ingest.cli import ingest_app
 from pipeline.summary import print_summary, summarize
 
@@ -23,7 +24,7 @@ def summary(
     try:
         table = Corpus(corpus).read(EPISODES)
     except (FileNotFoundError, ContractError) as exc:
-        console.print(f"[bold red]error:[/] {exc}")
+        print_error(exc)
         raise typer.Exit(2) from exc
     result = summarize(table)
     if as_json:
@@ -33,5 +34,6 @@ def summary(
 
 
 def register(app: typer.Typer) -> None:
+    app.add_typer(datagen_app, name="datagen")
     app.add_typer(ingest_app, name="ingest")
     app.command("summary")(summary)

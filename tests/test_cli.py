@@ -25,6 +25,7 @@ def run(*args):
         (["ingest"], "--catalog"),
         (["ingest", "lerobot"], "--task-key"),
         (["ingest", "raw"], "--episode-glob"),
+        (["datagen", "metaworld"], "--episodes-per-task"),
         (["summary"], "--json"),
     ],
 )
@@ -83,3 +84,35 @@ def test_bad_arguments_are_explained(tmp_path):
     assert result.exit_code == 2 and "put options after `raw`" in result.output
     result = run("summary", "-c", tmp_path / "empty")
     assert result.exit_code == 2 and "has no episodes.parquet" in result.output
+
+
+def test_catalog_with_a_generated_source_generates_then_ingests(tmp_path):
+    catalog = tmp_path / "sim.yaml"
+    catalog.write_text(
+        "sources:\n  - name: tiny-sim\n    format: lerobot\n    root: data/tiny-sim\n    domain: sim\n"
+        "    generate:\n      metaworld: {tasks: [reach-v3], episodes_per_task: 2, cameras: [topview], size: 32}\n"
+    )
+    result = run("ingest", "--catalog", catalog, "--corpus", tmp_path / "corpus", "--workers", 1)
+    assert result.exit_code == 0, result.output
+    rows = Corpus(tmp_path / "corpus").read(EPISODES).to_pylist()
+    assert [(r["views"], r["domain"], r["outcome"]) for r in rows][0] == (["top"], "sim", "success")
+    assert "dataset generated" in result.output
+    again = run("ingest", "--catalog", catalog, "--corpus", tmp_path / "corpus")
+    assert "dataset up to date" in again.output and "up to date" in again.output
+
+
+def test_datagen_rejects_unknown_names(tmp_path):
+    result = run("datagen", "metaworld", "--out", tmp_path / "x", "--tasks", "reach-v3,fly-v3")
+    assert result.exit_code == 2 and "unknown Metaworld task(s) ['fly-v3']" in result.output
+    assert not (tmp_path / "x").exists()
+
+
+def test_two_catalogs_must_not_reuse_source_names(tmp_path):
+    raw = build_raw(tmp_path / "cups", {"episode_a": 5})
+    text = f"sources:\n  - name: cups\n    format: raw_video\n    root: {raw}\n    views: {{cam_high: top}}\n"
+    (tmp_path / "a.yaml").write_text(text)
+    (tmp_path / "b.yaml").write_text(text)
+    result = run("ingest", "--catalog", tmp_path / "a.yaml", "--catalog", tmp_path / "b.yaml", "-c", tmp_path / "c")
+    assert result.exit_code == 2 and "already defined by another catalog" in result.output
+    result = run("ingest", "--catalog", tmp_path / "a.yaml", "--root", "nope=/tmp", "-c", tmp_path / "c")
+    assert result.exit_code == 2 and "--root given for source(s) ['nope'] that no catalog defines" in result.output

@@ -22,6 +22,7 @@ import yaml
 
 from grm.splits import SplitFractions
 from grm.vocabulary import CANONICAL_VIEWS, DOMAINS, OUTCOMES, SOURCE_FORMATS
+from pipeline.datagen.metaworld.config import MetaworldConfig
 from pipeline.ingest.source import SourceSpec
 
 
@@ -29,9 +30,10 @@ class CatalogError(ValueError):
     """A catalog file is wrong; the message starts with FILE:LINE."""
 
 
-SOURCE_KEYS = {f.name for f in fields(SourceSpec)}
+SOURCE_KEYS = {f.name for f in fields(SourceSpec)} | {"generate"}
 REQUIRED_KEYS = ("name", "format", "root")
 CHOICES = {"format": SOURCE_FORMATS, "domain": DOMAINS, "outcome": OUTCOMES}
+METAWORLD_KEYS = {f.name for f in fields(MetaworldConfig)}
 
 
 @dataclass(frozen=True)
@@ -39,6 +41,7 @@ class Catalog:
     path: Path
     sources: list[SourceSpec]
     splits: SplitFractions | None  # None: the catalog leaves it to the command line
+    generators: dict[str, MetaworldConfig]  # source name -> how to make its dataset when missing
 
 
 class _Reader:
@@ -91,14 +94,34 @@ def _resolve_root(raw: str, catalog_dir: Path) -> Path:
     return (root if root.is_absolute() else catalog_dir / root).resolve()
 
 
-def _source(reader: _Reader, node: yaml.Node, roots: dict[str, Path]) -> SourceSpec:
+def _generator(reader: _Reader, node: yaml.Node) -> MetaworldConfig:
+    entries = reader.mapping(node, "generate", {"metaworld"})
+    if not entries:
+        raise reader.error(node, "generate needs a generator (metaworld)")
+    config_node = entries["metaworld"][1]
+    kwargs: dict[str, Any] = {}
+    for key, (_, value_node) in reader.mapping(config_node, "metaworld generator", METAWORLD_KEYS).items():
+        if key in ("tasks", "cameras", "modes"):
+            kwargs[key] = tuple(reader.str_list(value_node, key))
+        else:
+            kwargs[key] = reader.typed(value_node, int, key)
+    try:
+        return MetaworldConfig(**kwargs)
+    except (TypeError, ValueError) as exc:
+        raise reader.error(config_node, f"metaworld generator: {exc}") from exc
+
+
+def _source(reader: _Reader, node: yaml.Node, roots: dict[str, Path]) -> tuple[SourceSpec, MetaworldConfig | None]:
     entries = reader.mapping(node, "source", SOURCE_KEYS)
     for key in REQUIRED_KEYS:
         if key not in entries:
             raise reader.error(node, f"source is missing required key {key!r}")
     kwargs: dict[str, Any] = {}
+    generator = None
     for key, (_, value_node) in entries.items():
-        if key == "views":
+        if key == "generate":
+            generator = _generator(reader, value_node)
+        elif key == "views":
             views = reader.str_mapping(value_node, "views")
             for camera, view in views.items():
                 if view not in CANONICAL_VIEWS:
@@ -126,17 +149,19 @@ def _source(reader: _Reader, node: yaml.Node, roots: dict[str, Path]) -> SourceS
     name = kwargs["name"]
     root_node = entries["root"][1]
     root = roots.get(name) or _resolve_root(kwargs["root"], reader.path.parent)
-    if not root.exists():
+    if generator is not None and kwargs["format"] != "lerobot":
+        raise reader.error(entries["generate"][0], f"source {name!r}: a generated source has format lerobot")
+    if generator is None and not root.exists():
         raise reader.error(root_node, f"source {name!r}: root {root} does not exist")
     kwargs["root"] = root
     try:
-        return SourceSpec(**kwargs)
+        return SourceSpec(**kwargs), generator
     except ValueError as exc:
         raise reader.error(node, f"source {name!r}: {exc}") from exc
 
 
 def load_catalog(path: Path, roots: dict[str, Path] | None = None) -> Catalog:
-    """Parse and check a catalog; `roots` replaces the root of named sources (e.g. a local copy)."""
+    """Parse and check a catalog; `roots` replaces the root of the sources it names (e.g. a local copy)."""
     roots = {name: Path(p).expanduser().resolve() for name, p in (roots or {}).items()}
     try:
         document = yaml.compose(path.read_text(), Loader=yaml.SafeLoader)
@@ -154,16 +179,15 @@ def load_catalog(path: Path, roots: dict[str, Path] | None = None) -> Catalog:
     sources_node = top["sources"][1]
     if not isinstance(sources_node, yaml.SequenceNode) or not sources_node.value:
         raise reader.error(sources_node, "`sources` must be a non-empty list")
-    specs, seen = [], {}
+    specs, seen, generators = [], {}, {}
     for node in sources_node.value:
-        spec = _source(reader, node, roots)
+        spec, generator = _source(reader, node, roots)
         if spec.name in seen:
             raise reader.error(node, f"source name {spec.name!r} already used on line {seen[spec.name]}")
         seen[spec.name] = node.start_mark.line + 1
         specs.append(spec)
-    unknown = sorted(set(roots) - set(seen))
-    if unknown:
-        raise CatalogError(f"{path}: --root given for source(s) {unknown} not in the catalog ({sorted(seen)})")
+        if generator is not None:
+            generators[spec.name] = generator
     splits = None
     if "splits" in top:
         node = top["splits"][1]
@@ -174,4 +198,4 @@ def load_catalog(path: Path, roots: dict[str, Path] | None = None) -> Catalog:
             )
         except ValueError as exc:
             raise reader.error(node, str(exc)) from exc
-    return Catalog(path, specs, splits)
+    return Catalog(path, specs, splits, generators)

@@ -11,7 +11,7 @@ from rich.table import Table
 
 from grm.contracts import EPISODES, ContractError
 from grm.corpus import Corpus
-from grm.progress import console
+from grm.progress import console, print_error
 from grm.splits import SplitFractions
 from pipeline.executor import default_workers
 from pipeline.ingest.catalog import CatalogError, load_catalog
@@ -104,7 +104,7 @@ def _run(corpus: Path, specs: list[SourceSpec], options: IngestOptions, strict: 
     try:
         results = ingest(target, specs, options)
     except (ContractError, ValueError) as exc:
-        console.print(f"[bold red]error:[/] {exc}")
+        print_error(exc)
         raise typer.Exit(2) from exc
     _report(target, results, strict)
 
@@ -116,10 +116,52 @@ def _spec(**kwargs) -> SourceSpec:
         raise typer.BadParameter(str(exc)) from exc
 
 
+def _load_catalogs(paths: list[Path], roots: dict[str, Path]) -> tuple[list[SourceSpec], dict, SplitFractions | None]:
+    """Sources of every catalog (names unique across them), their generators and the agreed splits."""
+    specs: list[SourceSpec] = []
+    generators: dict = {}
+    splits: dict[str, SplitFractions] = {}
+    for path in paths:
+        catalog = load_catalog(path, roots)
+        clash = {s.name for s in specs} & {s.name for s in catalog.sources}
+        if clash:
+            raise CatalogError(f"{path}: source name(s) {sorted(clash)} already defined by another catalog")
+        specs += catalog.sources
+        generators |= catalog.generators
+        if catalog.splits:
+            splits[str(path)] = catalog.splits
+    unknown = sorted(set(roots) - {s.name for s in specs})
+    if unknown:
+        raise CatalogError(f"--root given for source(s) {unknown} that no catalog defines")
+    if len(set(splits.values())) > 1:
+        raise CatalogError(f"the catalogs set different splits: {splits}")
+    return specs, generators, next(iter(splits.values()), None)
+
+
+def _generate_missing(specs: list[SourceSpec], generators: dict, workers: int) -> None:
+    if not generators:
+        return
+    try:
+        from pipeline.datagen.metaworld.generate import DatagenError, generate
+    except ImportError as exc:
+        raise CatalogError(
+            f"generated sources {sorted(generators)} need the sim extra: pip install 'grm[sim]' ({exc})"
+        ) from exc
+    for spec in specs:
+        if spec.name in generators:
+            try:
+                report = generate(generators[spec.name], spec.root, workers)
+            except DatagenError as exc:
+                raise CatalogError(f"source {spec.name!r}: {exc}") from exc
+            console.print(f"source {spec.name}: dataset {report.state} at {report.out}")
+
+
 @ingest_app.callback()
 def ingest_catalog(
     ctx: typer.Context,
-    catalog: Annotated[Path | None, typer.Option(help="Catalog YAML listing the sources (see catalogs/).")] = None,
+    catalog: Annotated[
+        list[Path] | None, typer.Option(help="Catalog YAML listing the sources (see catalogs/); repeatable.")
+    ] = None,
     corpus: Annotated[Path | None, typer.Option("--corpus", "-c", help="Corpus directory (with --catalog).")] = None,
     root: Annotated[
         list[str] | None, typer.Option(help="NAME=PATH: read catalog source NAME from PATH instead (repeatable).")
@@ -130,20 +172,23 @@ def ingest_catalog(
     test_frac: TestFracOpt = None,
     strict: StrictOpt = False,
 ) -> None:
+    """Sources a catalog marks as generated (e.g. Metaworld) are generated first when missing."""
     if ctx.invoked_subcommand is not None:
         if catalog or corpus or root:
             raise typer.BadParameter(f"put options after `{ctx.invoked_subcommand}`; --catalog takes no subcommand")
         return
-    if catalog is None or corpus is None:
+    if not catalog or corpus is None:
         console.print(ctx.get_help())
         raise typer.Exit(2)
+    roots = {k: Path(v) for k, v in _pairs(root, "--root").items()}
     try:
-        loaded = load_catalog(catalog, {k: Path(v) for k, v in _pairs(root, "--root").items()})
-        options = _options(workers, verify, val_frac, test_frac, loaded.splits)
+        specs, generators, splits = _load_catalogs(catalog, roots)
+        options = _options(workers, verify, val_frac, test_frac, splits)
+        _generate_missing(specs, generators, options.workers)
     except (CatalogError, ValueError) as exc:
-        console.print(f"[bold red]error:[/] {exc}")
+        print_error(exc)
         raise typer.Exit(2) from exc
-    _run(corpus, loaded.sources, options, strict)
+    _run(corpus, specs, options, strict)
 
 
 @ingest_app.command("lerobot")

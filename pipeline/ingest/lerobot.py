@@ -3,7 +3,9 @@
 Videos are not decoded here: each episode becomes a candidate that points at its
 [from_timestamp, to_timestamp) window of each camera's video file. Per-frame
 columns (success flags, language) are read from the data parquet files, one file
-at a time, so one unreadable file quarantines only its own episodes.
+at a time, so one unreadable file quarantines only its own episodes. A dataset
+made by `grm datagen` also carries meta/grm_episodes.parquet (outcome from the
+simulator, paraphrases, ground-truth keyframes), which takes precedence.
 """
 
 from __future__ import annotations
@@ -14,11 +16,15 @@ from pathlib import Path
 from typing import Any
 
 import polars as pl
+import pyarrow as pa
+import pyarrow.parquet as pq
 
+from grm.contracts import EPISODE_SIDECAR, SIDECAR_PATH, ContractError
 from grm.frames import VideoSegment
 from grm.vocabulary import OUTCOMES
 from pipeline.ingest.candidate import CameraVideo, EpisodeCandidate, resolve_task
 from pipeline.ingest.source import SourceError, SourceSpec
+from pipeline.lerobot_import import quiet_lerobot_import
 
 SUCCESS_COLUMNS = ("next.success", "is_episode_successful", "success")  # searched in this order
 OUTCOME_COLUMN = "outcome"  # an episode-level column holding one of OUTCOMES
@@ -45,6 +51,7 @@ def _check_layout(root: Path) -> None:
 
 def _load_metadata(spec: SourceSpec):
     _check_layout(spec.root)
+    quiet_lerobot_import()
     from lerobot.datasets.dataset_metadata import LeRobotDatasetMetadata
 
     try:
@@ -115,8 +122,21 @@ def _episode_outcome(value: Any) -> str:
     return "success" if bool(value) else "failure"
 
 
+def _read_sidecar(root: Path) -> dict[int, dict[str, Any]]:
+    """grm's per-episode sidecar of a generated dataset (outcome, paraphrases, keyframes), if there is one."""
+    path = root / SIDECAR_PATH
+    if not path.exists():
+        return {}
+    try:
+        table = EPISODE_SIDECAR.validate(pq.read_table(path), str(path))
+    except (OSError, pa.ArrowException, ContractError) as exc:
+        raise SourceError(f"{path}: unusable episode sidecar ({exc})") from exc
+    return {row["episode_index"]: row for row in table.to_pylist()}
+
+
 def lerobot_candidates(spec: SourceSpec) -> list[EpisodeCandidate]:
     meta = _load_metadata(spec)
+    sidecar = _read_sidecar(spec.root)
     views = _camera_views(spec, meta)
     episodes = meta.episodes.to_list()
     episode_success, frame_success = _frame_columns(spec, meta, meta.episodes.column_names)
@@ -162,9 +182,15 @@ def lerobot_candidates(spec: SourceSpec) -> list[EpisodeCandidate]:
         else:
             cand.expected_frames, cand.expected_from = fact["rows"], "the data parquet"
         texts = [fact.get(k) or "" for k in spec.task_keys] if spec.task_keys and fact else list(ep["tasks"] or [])
+        generated = sidecar.get(index)
+        if generated:
+            texts += generated["task_variants"]
+            cand.keyframes, cand.keyframes_source = generated["keyframes"], str(spec.root / SIDECAR_PATH)
         cand.task, cand.task_variants = resolve_task(spec, texts)
         try:
-            if episode_success:
+            if generated:
+                cand.outcome = generated["outcome"]
+            elif episode_success:
                 cand.outcome = _episode_outcome(ep[episode_success])
             elif frame_success and fact:
                 cand.outcome = _episode_outcome(fact["success"])

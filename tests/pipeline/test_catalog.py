@@ -84,11 +84,32 @@ def test_root_override_replaces_a_missing_root(tmp_path):
     path = write(tmp_path, "sources:\n  - name: a\n    format: raw_video\n    root: nowhere\n")
     [spec] = load_catalog(path, {"a": tmp_path / "data"}).sources
     assert spec.root == (tmp_path / "data").resolve()
-    with pytest.raises(CatalogError, match=r"--root given for source\(s\) \['b'\] not in the catalog"):
-        load_catalog(path, {"a": tmp_path / "data", "b": tmp_path})
 
 
 @requires_fixture
 def test_embedded_default_catalog_points_at_the_fixture():
     [spec] = load_catalog(CATALOGS / "robo-dopamine-example.yaml").sources
     assert spec.root == FIXTURE.resolve() and spec.format == "raw_video"
+
+
+def test_generated_source_needs_no_existing_root_and_its_mistakes_have_lines(tmp_path):
+    body = """\
+        sources:
+          - name: sim
+            format: lerobot
+            root: generated/sim
+            generate:
+              metaworld: {tasks: [reach-v3], episodes_per_task: 2, cameras: [topview], size: 32}
+        """
+    catalog = load_catalog(write(tmp_path, body))
+    assert catalog.generators["sim"].tasks == ("reach-v3",) and catalog.generators["sim"].size == 32
+    assert catalog.sources[0].root == (tmp_path / "generated" / "sim").resolve()
+    bad_task = write(tmp_path, body.replace("[reach-v3]", "[fly-v3]"))
+    with pytest.raises(CatalogError, match=rf"{bad_task}:6: metaworld generator: unknown Metaworld task"):
+        load_catalog(bad_task)
+    bad_key = write(tmp_path, body.replace("size: 32", "pixels: 32"))
+    with pytest.raises(CatalogError, match=rf"{bad_key}:6: unknown key 'pixels' in metaworld generator"):
+        load_catalog(bad_key)
+    raw = write(tmp_path, body.replace("format: lerobot", "format: raw_video"))
+    with pytest.raises(CatalogError, match=rf"{raw}:5: source 'sim': a generated source has format lerobot"):
+        load_catalog(raw)

@@ -1,0 +1,18 @@
+# The embedded default corpus: Metaworld episodes generated on the spot (a few
+# minutes on 2 cores the first time, cached afterwards). Scripted-expert,
+# partial and failed rollouts of four tasks, three cameras at 96 px, with the
+# simulator's outcome and ground-truth sub-task keyframes. Used by `make demo`.
+sources:
+  - name: metaworld-demo
+    format: lerobot
+    root: ../corpora/sources/metaworld-demo   # relative to this file; generated when missing
+    generate:
+      metaworld:
+        tasks: [pick-place-v3, drawer-open-v3, push-v3, button-press-topdown-v3]
+        episodes_per_task: 6                  # 2 expert, 2 partial, 2 failure
+        cameras: [corner, topview, gripperPOV]  # stored as views front, top, wrist
+        size: 96
+        seed: 0
+        modes: [expert, partial, failure]
+    domain: sim
+    embodiment: sawyer

@@ -1,0 +1,1 @@
+"""Generating episodes with known outcomes and sub-task boundaries (simulators)."""

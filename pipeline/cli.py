@@ -8,9 +8,9 @@ from typing import Annotated
 
 import typer
 
+from grm.console import console, print_error
 from grm.contracts import EPISODES, ContractError
 from grm.corpus import Corpus
-from grm.progress import console, print_error
 from pipeline.datagen.cli import datagen_app
 from pipeline.ingest.cli import ingest_app
 from pipeline.summary import print_summary, summarize

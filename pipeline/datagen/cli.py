@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from grm.progress import console, print_error
+from grm.console import console, print_error
 from pipeline.datagen.metaworld.config import CAMERA_VIEWS, MODES, MetaworldConfig
 from pipeline.datagen.metaworld.tasks import TASKS
 from pipeline.executor import default_workers

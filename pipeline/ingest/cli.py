@@ -9,9 +9,9 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
+from grm.console import console, print_error
 from grm.contracts import EPISODES, ContractError
 from grm.corpus import Corpus
-from grm.progress import console, print_error
 from grm.splits import SplitFractions
 from pipeline.executor import default_workers
 from pipeline.ingest.catalog import CatalogError, load_catalog

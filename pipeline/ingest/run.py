@@ -8,11 +8,11 @@ from dataclasses import dataclass, field
 import pyarrow as pa
 import pyarrow.compute as pc
 
+from grm.console import progress_bar
 from grm.contracts import EPISODE_RECORDS, EPISODES
 from grm.corpus import Corpus
 from grm.fingerprint import fingerprint_json, fingerprint_tree
 from grm.manifest import StageRecord, code_versions
-from grm.progress import progress_bar
 from grm.splits import SplitFractions
 from pipeline.executor import LocalExecutor
 from pipeline.ingest.candidate import EpisodeCandidate

@@ -9,10 +9,10 @@ from pathlib import Path
 
 import polars as pl
 
+from grm.console import progress_bar
 from grm.contracts import SIDECAR_PATH
 from grm.fingerprint import fingerprint_json
 from grm.manifest import code_versions
-from grm.progress import progress_bar
 from pipeline.datagen.metaworld.config import MetaworldConfig
 from pipeline.datagen.metaworld.rollout import plan_episodes
 from pipeline.datagen.metaworld.staging import render_to_staging, staged_path

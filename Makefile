@@ -14,17 +14,26 @@ $(BIN)/.installed: pyproject.toml
 	$(BIN)/python -m pip install --quiet -e ".[dev,sim]"
 	@touch $@
 
+# The main job: every stage that exists, on the embedded default, ending with the corpus summary.
 demo: $(BIN)/.installed
 	$(BIN)/grm ingest --catalog catalogs/metaworld-demo.yaml --catalog catalogs/robo-dopamine-example.yaml \
 		--corpus $(DEMO_CORPUS)
+	$(BIN)/grm keyframes --corpus $(DEMO_CORPUS)
+	$(BIN)/grm sample --corpus $(DEMO_CORPUS) --chunk-size 20 --chunk-size metaworld-demo=5
+	$(BIN)/grm pairs --corpus $(DEMO_CORPUS) --view-dropout 0.1 --context-dropout 0.1
+	$(BIN)/grm frames --corpus $(DEMO_CORPUS)
+	$(BIN)/grm stats --corpus $(DEMO_CORPUS)
+	$(BIN)/grm export hf --corpus $(DEMO_CORPUS) --out $(DEMO_CORPUS)/export/hf
+	$(BIN)/grm summary --corpus $(DEMO_CORPUS)
 
 test: $(BIN)/.installed
 	$(BIN)/ruff check .
 	$(BIN)/pytest
 
 bench: $(BIN)/.installed
-	$(BIN)/python bench/ingest.py
-	$(BIN)/python bench/datagen.py
+	$(BIN)/python -m bench.ingest
+	$(BIN)/python -m bench.datagen
+	$(BIN)/python -m bench.pairs
 
 clean:
 	rm -rf $(VENV) corpora .pytest_cache .ruff_cache

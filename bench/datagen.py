@@ -1,6 +1,6 @@
 """Metaworld generation throughput against the renderer alone, on the same scenes, in the same run.
 
-    make bench        (or: .venv/bin/python bench/datagen.py [--episodes N] [--size PX])
+    make bench        (or: .venv/bin/python -m bench.datagen [--episodes N] [--size PX])
 
 Rendering is the limit of generation: the loop (policy + physics + rendering +
 ground truth) should run at >= 0.8 of the renderer alone. Also printed: what

@@ -1,6 +1,6 @@
 """Frame reader and ingest throughput on the real fixture videos, against plain PyAV on the same files.
 
-    make bench        (or: .venv/bin/python bench/ingest.py [--repeats N])
+    make bench        (or: .venv/bin/python -m bench.ingest [--repeats N])
 
 Each row times the grm code and a plain PyAV loop on the same frames in the same
 run (best of N) and prints their ratio; the target is >= 0.8. The PyAV loops are

@@ -31,8 +31,22 @@ def write_atomic(path: Path, write: Callable[[Path], None]) -> None:
         raise
 
 
-def write_parquet_atomic(table: pa.Table, path: Path) -> None:
-    write_atomic(path, lambda tmp: pq.write_table(table, tmp, **PARQUET_OPTIONS))
+def write_parquet_atomic(table: pa.Table, path: Path, row_groups_by: str | None = None) -> None:
+    """Write a Parquet file atomically; with `row_groups_by`, each run of equal values is one row group."""
+    if row_groups_by is None:
+        write_atomic(path, lambda tmp: pq.write_table(table, tmp, **PARQUET_OPTIONS))
+        return
+
+    def write_groups(tmp: Path) -> None:
+        values = table.column(row_groups_by).to_pylist()
+        starts = [i for i in range(len(values)) if i == 0 or values[i] != values[i - 1]]
+        with pq.ParquetWriter(tmp, table.schema, **PARQUET_OPTIONS) as writer:
+            for a, b in zip(starts, [*starts[1:], len(values)], strict=True):
+                writer.write_table(table.slice(a, b - a), row_group_size=b - a)
+            if not starts:
+                writer.write_table(table)
+
+    write_atomic(path, write_groups)
 
 
 def write_json_atomic(value: Any, path: Path) -> None:

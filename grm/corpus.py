@@ -44,6 +44,24 @@ class Corpus:
             raise ContractError(f"{path}: unreadable Parquet ({exc})") from exc
         return contract.validate(table, str(path))
 
+    def shard_paths(self, contract: TableContract) -> list[Path]:
+        """The shards of a sharded table (a directory of part-NNNNN.parquet files), in order."""
+        directory = self.root / contract.filename
+        if not directory.is_dir():
+            raise FileNotFoundError(f"{self.root} has no {contract.filename}/: run the stage that builds it first")
+        return sorted(directory.glob("part-*.parquet"))
+
+    def read_shards(self, contract: TableContract, columns: list[str] | None = None) -> pa.Table:
+        """All shards of a sharded table; every row is validated when all columns are read."""
+        tables = []
+        for path in self.shard_paths(contract):
+            if not pq.read_schema(path).equals(contract.schema, check_metadata=False):
+                raise ContractError(f"{path}: schema differs from the {contract.filename} contract")
+            table = pq.read_table(path, columns=columns)
+            tables.append(contract.validate(table, str(path)) if columns is None else table)
+        empty = contract.schema.empty_table()
+        return pa.concat_tables(tables) if tables else (empty if columns is None else empty.select(columns))
+
     def write(self, contract: TableContract, table: pa.Table) -> str:
         """Validate and atomically write a table; return the sha256 of the written file."""
         path = self.path(contract)

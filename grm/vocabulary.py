@@ -17,6 +17,9 @@ DOMAINS = ("real", "sim", "human")
 SPLITS = ("train", "val", "test")
 EPISODE_STATUSES = ("ok", "quarantined")
 SOURCE_FORMATS = ("lerobot", "raw_video")
+# Where an episode's sub-task keyframes came from, most trusted first.
+KEYFRAME_PROVENANCES = ("annotation", "dataset", "proposal", "whole_episode")
+STAGE_STATUSES = ("ok", "skipped")  # a per-episode stage result: usable, or skipped with its reason
 
 
 def check_choice(value: str, allowed: tuple[str, ...], what: str) -> str:

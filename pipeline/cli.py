@@ -11,9 +11,10 @@ import typer
 from grm.console import console, print_error
 from grm.contracts import EPISODES, ContractError
 from grm.corpus import Corpus
+from pipeline import reports_cli, stages_cli
 from pipeline.datagen.cli import datagen_app
 from pipeline.ingest.cli import ingest_app
-from pipeline.summary import print_summary, summarize
+from pipeline.summary import print_stages, print_summary, stage_summary, summarize
 
 
 def summary(
@@ -27,13 +28,17 @@ def summary(
         print_error(exc)
         raise typer.Exit(2) from exc
     result = summarize(table)
+    stages = stage_summary(Corpus(corpus))
     if as_json:
-        typer.echo(json.dumps(result, indent=2))
+        typer.echo(json.dumps(result | {"stages": stages}, indent=2))
     else:
         print_summary(result, console, f"Corpus {corpus}")
+        print_stages(stages, console)
 
 
 def register(app: typer.Typer) -> None:
     app.add_typer(datagen_app, name="datagen")
     app.add_typer(ingest_app, name="ingest")
+    stages_cli.register(app)
+    reports_cli.register(app)
     app.command("summary")(summary)

@@ -1,4 +1,5 @@
-"""What is in a corpus: episodes, frames and hours per source, splits, outcomes, tasks, quarantine."""
+"""What is in a corpus: episodes, frames and hours per source, splits, outcomes, tasks, quarantine, and
+what each labelling stage produced."""
 
 from __future__ import annotations
 
@@ -6,10 +7,13 @@ from typing import Any
 
 import polars as pl
 import pyarrow as pa
+import pyarrow.parquet as pq
 from rich import box
 from rich.console import Console
 from rich.table import Table
 
+from grm.contracts import FRAME_INDEX, FRAMES, KEYFRAMES, PAIR_EPISODES, PAIRS, STATES
+from grm.corpus import Corpus
 from grm.vocabulary import OUTCOMES, SPLITS
 
 
@@ -83,3 +87,41 @@ def print_summary(summary: dict[str, Any], console: Console, title: str) -> None
         for q in summary["quarantined_episodes"]:
             bad.add_row(q["episode_id"], q["error"])
         console.print(bad)
+
+
+def stage_summary(corpus: Corpus) -> list[dict[str, Any]]:
+    """One line per labelling stage the corpus holds: what it produced and what it left out."""
+    lines = []
+    if corpus.has(KEYFRAMES):
+        k = pl.from_arrow(corpus.read(KEYFRAMES))
+        provenance = ", ".join(f"{p} {n}" for p, n in k.filter(pl.col("status") == "ok")["provenance"].value_counts()
+                               .sort("provenance").iter_rows())  # fmt: skip
+        lines.append({"stage": "keyframes", "result": f"{(k['status'] == 'ok').sum()} episodes ({provenance})",
+                      "left out": int((k["status"] != "ok").sum())})  # fmt: skip
+    if corpus.has(STATES):
+        s = pl.from_arrow(corpus.read(STATES))
+        states = int(s.filter(pl.col("status") == "ok")["frames"].list.len().sum() or 0)
+        lines.append({"stage": "sample", "result": f"{(s['status'] == 'ok').sum()} episodes, {states:,} states",
+                      "left out": int((s["status"] != "ok").sum())})  # fmt: skip
+    if corpus.has(PAIR_EPISODES):
+        r = pl.from_arrow(corpus.read(PAIR_EPISODES))
+        pairs = int(r["hop_taken"].sum() + r["zero_taken"].sum())
+        asked = int(r["hop_quota"].sum() + r["zero_quota"].sum())
+        rows = sum(pq.read_metadata(p).num_rows for p in corpus.shard_paths(PAIRS))
+        lines.append({"stage": "pairs", "result": f"{pairs:,} pairs of {asked:,} asked, {rows:,} rows",
+                      "left out": int((r["status"] != "ok").sum())})  # fmt: skip
+    if corpus.has(FRAME_INDEX):
+        f = pl.from_arrow(corpus.read(FRAME_INDEX))
+        size = sum(p.stat().st_size for p in corpus.shard_paths(FRAMES)) / 2**20
+        lines.append({"stage": "frames", "result": f"{int(f['frames'].sum()):,} frames per view, {size:.1f} MiB",
+                      "left out": int((f["status"] != "ok").sum())})  # fmt: skip
+    return lines
+
+
+def print_stages(lines: list[dict[str, Any]], console: Console) -> None:
+    if not lines:
+        return
+    table = Table("stage", "result", "episodes left out", title="Labelling stages", box=box.SIMPLE_HEAD)
+    for line in lines:
+        table.add_row(line["stage"], line["result"], str(line["left out"]))
+    console.print(table)

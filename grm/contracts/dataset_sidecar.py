@@ -29,6 +29,6 @@ EPISODE_SIDECAR = TableContract(
             pa.field("seed", pa.int64(), nullable=False),
         ]
     ),
-    key="episode_index",
+    key=("episode_index",),
     choices={"outcome": OUTCOMES},
 )

@@ -90,14 +90,14 @@ _EPISODE_CHOICES = {
 EPISODE_RECORDS = TableContract(
     filename="episode records",
     schema=EPISODE_RECORD_SCHEMA,
-    key="episode_id",
+    key=("episode_id",),
     choices=_EPISODE_CHOICES,
     row_checks=(_check_usable_rows,),
 )
 EPISODES = TableContract(
     filename="episodes.parquet",
     schema=EPISODES_SCHEMA,
-    key="episode_id",
+    key=("episode_id",),
     choices={**_EPISODE_CHOICES, "split": SPLITS},
     row_checks=(_check_usable_rows,),
 )

@@ -24,7 +24,7 @@ RowCheck = Callable[[pa.Table], list[str]]
 class TableContract:
     filename: str
     schema: pa.Schema
-    key: str  # column whose values must be unique
+    key: tuple[str, ...]  # columns whose values together must be unique
     choices: Mapping[str, tuple[str, ...]] = field(default_factory=dict)  # closed vocabularies
     row_checks: tuple[RowCheck, ...] = ()
 
@@ -59,11 +59,12 @@ class TableContract:
                 f"expected:\n{self.schema}\nfound:\n{table.schema}"
             )
         problems = self._null_problems(table)
-        keys = table.column(self.key)
-        if pc.count_distinct(keys).as_py() != len(keys):
-            counts = pc.value_counts(keys).to_pylist()
-            dupes = sorted(c["values"] for c in counts if c["counts"] > 1)
-            problems.append(f"duplicate {self.key} values: {dupes[:5]}")
+        counts = table.group_by(list(self.key)).aggregate([([], "count_all")])
+        dupes = counts.filter(pc.greater(counts.column("count_all"), 1))
+        if len(dupes):
+            shown = [tuple(r[k] for k in self.key) for r in dupes.select(list(self.key)).slice(0, 5).to_pylist()]
+            shown = [s[0] if len(s) == 1 else s for s in shown]
+            problems.append(f"duplicate {', '.join(self.key)} values: {sorted(shown)}")
         for column, allowed in self.choices.items():
             values = table.column(column)
             if pa.types.is_list(values.type):

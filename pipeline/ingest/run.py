@@ -66,13 +66,14 @@ def _ingest_source(
     with progress_bar() as progress:
         bar = progress.add_task(f"ingest {spec.name}", total=len(candidates))
         parts = run_tasks(
-            verify_batch, tasks, work_dir, LocalExecutor(options.workers), lambda n: progress.advance(bar, n)
-        )
+            verify_batch, tasks, work_dir, LocalExecutor(options.workers), ("episodes",),
+            lambda n: progress.advance(bar, n),
+        )  # fmt: skip
     # Done: drop this run's checkpoints and those of earlier, abandoned runs of the same source.
     for stale in work_dir.parent.iterdir():
         if stale.name.rsplit("-", 1)[0] == spec.name:
             shutil.rmtree(stale, ignore_errors=True)
-    return pa.concat_tables(parts)
+    return pa.concat_tables(part["episodes"] for part in parts)
 
 
 def _with_splits(records: pa.Table, splits: SplitFractions) -> pa.Table:

@@ -105,8 +105,8 @@ def verify_episode(spec: SourceSpec, candidate: EpisodeCandidate, mode: str) -> 
     }
 
 
-def verify_batch(spec: SourceSpec, candidates: list[EpisodeCandidate], mode: str) -> pa.Table:
+def verify_batch(spec: SourceSpec, candidates: list[EpisodeCandidate], mode: str) -> dict[str, pa.Table]:
     """One resumable unit of ingest work: a table of episode records."""
     rows = [verify_episode(spec, c, mode) for c in candidates]
     table = pa.Table.from_pylist(rows, schema=EPISODE_RECORDS.schema)
-    return EPISODE_RECORDS.validate(table, f"source {spec.name} batch")
+    return {"episodes": EPISODE_RECORDS.validate(table, f"source {spec.name} batch")}

@@ -1,0 +1,43 @@
+"""`keyframes.parquet`: each episode's sub-task boundaries K_0..K_N, their names and where they came from."""
+
+from __future__ import annotations
+
+import pyarrow as pa
+
+from grm.contracts.table import TableContract
+from grm.vocabulary import KEYFRAME_PROVENANCES, STAGE_STATUSES
+
+
+def _check(table: pa.Table) -> list[str]:
+    problems = []
+    for row in table.select(["episode_id", "status", "error", "keyframes", "names"]).to_pylist():
+        eid, k = row["episode_id"], row["keyframes"]
+        if row["status"] == "skipped":
+            if not row["error"]:
+                problems.append(f"{eid}: skipped without a reason")
+            continue
+        if len(k) < 2 or len(row["names"]) != len(k) - 1:
+            problems.append(f"{eid}: {len(k)} keyframes need {len(k) - 1} names, got {len(row['names'])}")
+        elif any(b <= a for a, b in zip(k, k[1:], strict=False)):
+            problems.append(f"{eid}: keyframes {k} are not strictly increasing")
+    return problems
+
+
+KEYFRAMES = TableContract(
+    filename="keyframes.parquet",
+    schema=pa.schema(
+        [
+            pa.field("episode_id", pa.string(), nullable=False),
+            pa.field("status", pa.string(), nullable=False),
+            pa.field("error", pa.string()),  # why the episode has no usable keyframes
+            pa.field("provenance", pa.string(), nullable=False),
+            pa.field("detail", pa.string()),  # e.g. the file the keyframes were read from
+            pa.field("keyframes", pa.list_(pa.int64()), nullable=False),  # K_0..K_N, episode frame indices
+            pa.field("names", pa.list_(pa.string()), nullable=False),  # segment j = [K_j, K_j+1] does names[j]
+            pa.field("flagged", pa.bool_(), nullable=False),  # a stand-in (one segment spanning the episode)
+        ]
+    ),
+    key=("episode_id",),
+    choices={"status": STAGE_STATUSES, "provenance": KEYFRAME_PROVENANCES},
+    row_checks=(_check,),
+)

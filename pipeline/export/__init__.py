@@ -1,0 +1,1 @@
+"""`grm export`: pairs as self-contained rows for other trainers, or in the authors' JSON format."""

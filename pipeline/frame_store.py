@@ -1,0 +1,184 @@
+"""`grm frames`: every frame a pair references, per view, decoded once, stored once as JPEG.
+
+Each episode's frames form one row group of one shard; `frame_index.parquet`
+says which, so a loader fetches an episode (every frame of its pairs) with a
+single row-group read.
+"""
+
+from __future__ import annotations
+
+import shutil
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+
+from grm.console import progress_bar
+from grm.contracts import EPISODES, FRAME_INDEX, FRAMES, PAIRS
+from grm.corpus import Corpus
+from grm.fingerprint import fingerprint_file
+from grm.frames import FrameReader, FrameReadError, probe_video
+from grm.frames.decode import VideoDecodeError
+from pipeline.executor import LocalExecutor
+from pipeline.resumable import Task, part_path, run_tasks
+from pipeline.stage import StageRun, publish_directory
+
+STAGE = "frames"
+FRAMES_PER_SHARD = 20_000  # per view, planned
+
+
+def target_size(height: int, width: int, size: str) -> tuple[int, int]:
+    """`HxW` exactly, or N = the longer side at most N pixels (aspect kept, even sides, never upscaled)."""
+    if "x" in size:
+        h, w = (int(v) for v in size.split("x"))
+        return h, w
+    scale = min(1.0, int(size) / max(height, width))
+    return max(2, round(height * scale / 2) * 2), max(2, round(width * scale / 2) * 2)
+
+
+def check_size(size: str) -> str:
+    parts = size.split("x")
+    if not (len(parts) in (1, 2) and all(p.isdigit() and int(p) >= 2 for p in parts)):
+        raise ValueError(f"--size takes N (longer side) or HxW in pixels, got {size!r}")
+    return size
+
+
+def encode_jpeg(image: np.ndarray, quality: int) -> bytes:
+    ok, data = cv2.imencode(".jpg", cv2.cvtColor(image, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, quality])
+    if not ok:
+        raise ValueError("JPEG encoding failed")
+    return data.tobytes()
+
+
+def episode_frames(episode: dict[str, Any], frames: list[int], size: str, quality: int) -> dict[str, list]:
+    """Columns of one episode's stored frames, sorted by view then frame."""
+    reader = FrameReader(episode)
+    columns: dict[str, list] = {name: [] for name in FRAMES.schema.names}
+    for video in episode["videos"]:
+        probe = probe_video(video["path"])
+        h, w = target_size(probe.height, probe.width, size)
+        images = reader.read(frames, (h, w), [video["view"]])[video["view"]]
+        for frame, image in zip(frames, images, strict=True):
+            columns["episode_id"].append(episode["episode_id"])
+            columns["view"].append(video["view"])
+            columns["frame"].append(frame)
+            columns["jpeg"].append(encode_jpeg(image, quality))
+            columns["height"].append(h)
+            columns["width"].append(w)
+    return columns
+
+
+def frames_shard(work: list[tuple[dict, list[int]]], size: str, quality: int) -> dict[str, pa.Table]:
+    """One resumable task: the stored frames of a batch of episodes, and how each went."""
+    tables, index = [], []
+    for episode, frames in work:
+        try:
+            columns = episode_frames(episode, frames, size, quality)
+        except (FrameReadError, VideoDecodeError, ValueError) as exc:
+            index.append({"episode_id": episode["episode_id"], "status": "skipped", "error": str(exc), "frames": 0})
+            continue
+        tables.append(pa.table(columns, schema=FRAMES.schema))
+        index.append({"episode_id": episode["episode_id"], "status": "ok", "error": None, "frames": len(frames)})
+    for row in index:
+        row.update(shard=None, row_group=None)  # known once the shard is published
+    frames_table = pa.concat_tables(tables) if tables else FRAMES.schema.empty_table()
+    return {
+        "frames": FRAMES.validate(frames_table, "frame shard"),
+        "index": pa.Table.from_pylist(index, schema=FRAME_INDEX.schema),
+    }
+
+
+def referenced_frames(corpus: Corpus) -> dict[str, list[int]]:
+    """Per episode, the sorted frames any pair shows of it (its own BEFORE/AFTER, its s_0/s_M as a reference)."""
+    pairs = corpus.read_shards(
+        PAIRS, ["episode_id", "before_frame", "after_frame", "reference_episode_id", "init_frame", "goal_frame"]
+    )
+    wanted: dict[str, set[int]] = defaultdict(set)
+    for own, before, after, ref, init, goal in zip(
+        *(pairs.column(c).to_pylist() for c in pairs.column_names), strict=True
+    ):
+        wanted[own].update((before, after))
+        wanted[ref].update((init, goal))
+    return {eid: sorted(frames) for eid, frames in sorted(wanted.items())}
+
+
+def _batches(work: list[tuple[dict, list[int]]]) -> list[list[tuple[dict, list[int]]]]:
+    batches, current, count = [], [], 0
+    for item in work:
+        if current and count + len(item[1]) > FRAMES_PER_SHARD:
+            batches.append(current)
+            current, count = [], 0
+        current.append(item)
+        count += len(item[1])
+    return [*batches, current] if current else batches
+
+
+def build_frames(corpus: Corpus, size: str = "256", quality: int = 90, workers: int = 1) -> bool:
+    """Write `frames/` and `frame_index.parquet`; False when they were already current."""
+    check_size(size)
+    if not 1 <= quality <= 100:
+        raise ValueError(f"--quality must be in 1..100, got {quality}")
+    run = StageRun.plan(corpus, STAGE, {"size": size, "quality": quality}, "pyarrow", "av", "opencv-python-headless")
+    if run.is_done(corpus):
+        return False
+    episodes = corpus.read(EPISODES)
+    rows = {e["episode_id"]: e for e in episodes.filter(pc.equal(episodes.column("status"), "ok")).to_pylist()}
+    work = [(rows[eid], frames) for eid, frames in referenced_frames(corpus).items()]
+    tasks = [Task(f"shard-{i:05d}", (batch, size, quality), size=len(batch)) for i, batch in enumerate(_batches(work))]
+    folder = run.work_dir(corpus)
+    with progress_bar() as progress:
+        bar = progress.add_task("frames", total=len(work))
+        parts = run_tasks(
+            frames_shard, tasks, folder, LocalExecutor(workers), ("frames", "index"),
+            lambda n: progress.advance(bar, n), row_groups_by={"frames": "episode_id"},
+        )  # fmt: skip
+    shards = folder / "publish"
+    shutil.rmtree(shards, ignore_errors=True)
+    shards.mkdir()
+    outputs, index = {}, []
+    for i, (task, part) in enumerate(zip(tasks, parts, strict=True)):
+        name = f"{FRAMES.filename}/part-{i:05d}.parquet"
+        part_path(folder, task, "frames").rename(shards / Path(name).name)
+        outputs[name] = fingerprint_file(shards / Path(name).name)
+        stored = iter(range(len(part["index"])))
+        for row in part["index"].to_pylist():
+            ok = row["status"] == "ok" and row["frames"] > 0
+            index.append(row | {"shard": name if ok else None, "row_group": next(stored) if ok else None})
+    publish_directory(shards, corpus.root / FRAMES.filename)
+    outputs[FRAME_INDEX.filename] = corpus.write(FRAME_INDEX, pa.Table.from_pylist(index, schema=FRAME_INDEX.schema))
+    run.record(corpus, outputs)
+    return True
+
+
+class FrameStore:
+    """Reads stored frames back: one row-group read per episode."""
+
+    def __init__(self, corpus: Corpus):
+        self.corpus = corpus
+        index = corpus.read(FRAME_INDEX).to_pylist()
+        self._where = {r["episode_id"]: (r["shard"], r["row_group"]) for r in index if r["shard"] is not None}
+        self._files: dict[str, pq.ParquetFile] = {}
+
+    def _shard(self, shard: str) -> pq.ParquetFile:
+        if shard not in self._files:
+            self._files[shard] = pq.ParquetFile(self.corpus.root / shard)
+        return self._files[shard]
+
+    def episode(self, episode_id: str) -> dict[tuple[str, int], bytes]:
+        """{(view, frame): JPEG bytes} of every stored frame of the episode."""
+        if episode_id not in self._where:
+            raise KeyError(f"no stored frames for {episode_id} (not referenced by any pair, or skipped)")
+        shard, group = self._where[episode_id]
+        table = self._shard(shard).read_row_group(group, columns=["view", "frame", "jpeg"])
+        return dict(zip(zip(table.column("view").to_pylist(), table.column("frame").to_pylist(), strict=True),
+                        table.column("jpeg").to_pylist(), strict=True))  # fmt: skip
+
+
+def decode_jpeg(data: bytes) -> np.ndarray:
+    """RGB uint8 image of stored JPEG bytes."""
+    return cv2.cvtColor(cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)

@@ -1,0 +1,88 @@
+"""`grm keyframes`: each usable episode's sub-task boundaries -> `keyframes.parquet`.
+
+Priority: keyframes the dataset carries (the authors' annotated_keyframes.json,
+a generated dataset's ground truth) > one segment spanning the whole episode,
+flagged as a stand-in. Broken keyframes are an error for that episode, never
+silently repaired.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pyarrow as pa
+import pyarrow.compute as pc
+
+from grm.contracts import EPISODES, KEYFRAMES
+from grm.corpus import Corpus
+from pipeline.stage import StageRun
+
+STAGE = "keyframes"
+
+
+class KeyframeError(ValueError):
+    """The dataset's keyframes cannot be used as they are."""
+
+
+def keyframes_from_segments(segments: list[dict], n_frames: int) -> tuple[list[int], list[str]]:
+    """Boundaries K_0..K_N and names from [{name, start_frame, end_frame}] segments.
+
+    Segment j+1 must start where segment j ends (or on the next frame, for
+    inclusive ends); K_N is the last segment's end.
+    """
+    if not segments:
+        raise KeyframeError("the keyframe list is empty")
+    for j, s in enumerate(segments):
+        if s["start_frame"] >= s["end_frame"]:
+            raise KeyframeError(f"segment {j} ({s['name']!r}) runs from {s['start_frame']} to {s['end_frame']}")
+        if s["start_frame"] < 0 or s["end_frame"] > n_frames - 1:
+            raise KeyframeError(
+                f"segment {j} ({s['name']!r}) [{s['start_frame']}, {s['end_frame']}] is outside the episode's "
+                f"frames 0..{n_frames - 1}"
+            )
+    for j in range(1, len(segments)):
+        end, start = segments[j - 1]["end_frame"], segments[j]["start_frame"]
+        if start < end:
+            kind = "unsorted" if start < segments[j - 1]["start_frame"] else "overlapping"
+            raise KeyframeError(f"{kind} segments: segment {j} starts at {start}, before segment {j - 1} ends at {end}")
+        if start > end + 1:
+            raise KeyframeError(f"gap: segment {j} starts at {start}, segment {j - 1} ended at {end}")
+    keyframes = [segments[0]["start_frame"], *(s["start_frame"] for s in segments[1:]), segments[-1]["end_frame"]]
+    if len(set(keyframes)) != len(keyframes):
+        raise KeyframeError(f"duplicate keyframes {keyframes}")
+    return keyframes, [s["name"] for s in segments]
+
+
+def episode_keyframes(episode: dict[str, Any]) -> dict[str, Any]:
+    """The keyframes row of one usable episode."""
+    row = {"episode_id": episode["episode_id"], "status": "ok", "error": None, "flagged": False}
+    if episode["dataset_keyframes"] is None:
+        last = episode["n_frames"] - 1
+        row |= {"provenance": "whole_episode", "detail": "no keyframes in the dataset", "flagged": True}
+        if last < 1:
+            return row | {
+                "status": "skipped",
+                "error": "a one-frame episode has no segment",
+                "keyframes": [],
+                "names": [],
+            }
+        return row | {"keyframes": [0, last], "names": [episode["task"]]}
+    row |= {"provenance": "dataset", "detail": episode["keyframes_source"]}
+    try:
+        keyframes, names = keyframes_from_segments(episode["dataset_keyframes"], episode["n_frames"])
+    except KeyframeError as exc:
+        return row | {"status": "skipped", "error": f"dataset keyframes: {exc}", "keyframes": [], "names": []}
+    return row | {"keyframes": keyframes, "names": names}
+
+
+def build_keyframes(corpus: Corpus) -> tuple[pa.Table, bool]:
+    """(keyframes table, whether it was rebuilt); a no-op when the episodes did not change."""
+    run = StageRun.plan(corpus, STAGE, {}, "pyarrow")
+    if run.is_done(corpus):
+        return corpus.read(KEYFRAMES), False
+    episodes = corpus.read(EPISODES)
+    usable = episodes.filter(pc.equal(episodes.column("status"), "ok"))
+    rows = [episode_keyframes(e) for e in usable.to_pylist()]
+    table = pa.Table.from_pylist(rows, schema=KEYFRAMES.schema)
+    run.record(corpus, {KEYFRAMES.filename: corpus.write(KEYFRAMES, table)})
+    return table, True

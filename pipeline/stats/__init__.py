@@ -1,0 +1,1 @@
+"""`grm stats`: what the labelling stages produced, as Markdown, JSON and PNG plots."""

@@ -1,0 +1,49 @@
+"""Corpora for the labelling stages built from episode rows (no video needed until the frames stage)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pyarrow as pa
+
+from grm.contracts import EPISODES
+from grm.corpus import Corpus
+from grm.manifest import StageRecord
+from grm.splits import SplitFractions
+
+
+def episode_row(source: str, key: str, n_frames: int, segments=None, **overrides) -> dict:
+    episode_id = f"{source}:{key}"
+    row = {
+        "episode_id": episode_id, "source": source, "source_key": key, "format": "raw_video",
+        "uri": f"/data/{source}/{key}", "task": f"{source} task", "task_variants": [f"the {source} task"],
+        "views": ["top", "wrist"],
+        "videos": [
+            {"view": v, "camera": v, "path": f"/data/{source}/{key}/{v}.mp4", "from_timestamp": None,
+             "to_timestamp": None}
+            for v in ("top", "wrist")
+        ],
+        "n_frames": n_frames, "fps": 30.0, "outcome": "success", "domain": "real", "embodiment": "arm",
+        "weight": 1.0, "status": "ok", "error": None,
+        "keyframes_source": None if segments is None else f"/data/{source}/{key}/annotated_keyframes.json",
+        "dataset_keyframes": segments, "split": SplitFractions().assign(episode_id),
+    }  # fmt: skip
+    return row | overrides
+
+
+def segments(*boundaries: int) -> list[dict]:
+    """Contiguous segments between consecutive boundaries, named step0, step1..."""
+    return [
+        {"name": f"step{i}", "start_frame": a, "end_frame": b}
+        for i, (a, b) in enumerate(zip(boundaries, boundaries[1:], strict=False))
+    ]
+
+
+def synthetic_corpus(root: Path, rows: list[dict]) -> Corpus:
+    """A corpus whose episodes.parquet holds `rows`, recorded as ingested."""
+    corpus = Corpus(root)
+    root.mkdir(parents=True, exist_ok=True)
+    table = pa.Table.from_pylist(sorted(rows, key=lambda r: r["episode_id"]), schema=EPISODES.schema)
+    sha = corpus.write(EPISODES, table)
+    corpus.manifest.record("ingest", StageRecord({"synthetic": True}, {}, {EPISODES.filename: sha}, {}))
+    return corpus

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import pyarrow as pa
 
-from grm.contracts.table import TableContract
+from grm.contracts.table import TableContract, skipped_rows_have_reasons
 from grm.vocabulary import CANONICAL_VIEWS, STAGE_STATUSES
 
 FRAMES_DIR = "frames"
@@ -43,4 +43,5 @@ FRAME_INDEX = TableContract(
     ),
     key=("episode_id",),
     choices={"status": STAGE_STATUSES},
+    row_checks=(skipped_rows_have_reasons,),
 )

@@ -3,19 +3,18 @@
 from __future__ import annotations
 
 import pyarrow as pa
+import pyarrow.compute as pc
 
-from grm.contracts.table import TableContract
+from grm.contracts.table import TableContract, skipped_rows_have_reasons
 from grm.vocabulary import KEYFRAME_PROVENANCES, STAGE_STATUSES
 
 
 def _check(table: pa.Table) -> list[str]:
     problems = []
-    for row in table.select(["episode_id", "status", "error", "keyframes", "names"]).to_pylist():
+    for row in (
+        table.filter(pc.equal(table.column("status"), "ok")).select(["episode_id", "keyframes", "names"]).to_pylist()
+    ):
         eid, k = row["episode_id"], row["keyframes"]
-        if row["status"] == "skipped":
-            if not row["error"]:
-                problems.append(f"{eid}: skipped without a reason")
-            continue
         if len(k) < 2 or len(row["names"]) != len(k) - 1:
             problems.append(f"{eid}: {len(k)} keyframes need {len(k) - 1} names, got {len(row['names'])}")
         elif any(b <= a for a, b in zip(k, k[1:], strict=False)):
@@ -39,5 +38,5 @@ KEYFRAMES = TableContract(
     ),
     key=("episode_id",),
     choices={"status": STAGE_STATUSES, "provenance": KEYFRAME_PROVENANCES},
-    row_checks=(_check,),
+    row_checks=(skipped_rows_have_reasons, _check),
 )

@@ -10,7 +10,7 @@ from __future__ import annotations
 import pyarrow as pa
 import pyarrow.compute as pc
 
-from grm.contracts.table import TableContract
+from grm.contracts.table import TableContract, skipped_rows_have_reasons
 from grm.vocabulary import CANONICAL_VIEWS, SPLITS, STAGE_STATUSES
 
 PAIRS_DIR = "pairs"
@@ -87,4 +87,5 @@ PAIR_EPISODES = TableContract(
     ),
     key=("episode_id",),
     choices={"status": STAGE_STATUSES},
+    row_checks=(skipped_rows_have_reasons,),
 )

@@ -3,19 +3,16 @@
 from __future__ import annotations
 
 import pyarrow as pa
+import pyarrow.compute as pc
 
-from grm.contracts.table import TableContract
+from grm.contracts.table import TableContract, skipped_rows_have_reasons
 from grm.vocabulary import STAGE_STATUSES
 
 
 def _check(table: pa.Table) -> list[str]:
     problems = []
-    for row in table.select(["episode_id", "status", "error", "frames", "segments"]).to_pylist():
+    for row in table.filter(pc.equal(table.column("status"), "ok")).to_pylist():
         eid, frames = row["episode_id"], row["frames"]
-        if row["status"] == "skipped":
-            if not row["error"]:
-                problems.append(f"{eid}: skipped without a reason")
-            continue
         if len(frames) < 2 or len(row["segments"]) != len(frames):
             problems.append(f"{eid}: needs >= 2 states with one segment each")
         elif any(b <= a for a, b in zip(frames, frames[1:], strict=False)):
@@ -37,5 +34,5 @@ STATES = TableContract(
     ),
     key=("episode_id",),
     choices={"status": STAGE_STATUSES},
-    row_checks=(_check,),
+    row_checks=(skipped_rows_have_reasons, _check),
 )

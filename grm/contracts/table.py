@@ -20,6 +20,16 @@ class ContractError(ValueError):
 RowCheck = Callable[[pa.Table], list[str]]
 
 
+def skipped_rows_have_reasons(table: pa.Table) -> list[str]:
+    """Per-episode stage tables: a row with status `skipped` must say why in `error`, an `ok` row must not."""
+    rows = table.select(["episode_id", "status", "error"]).to_pylist()
+    return [
+        f"{r['episode_id']}: status {r['status']} with error {r['error']!r}"
+        for r in rows
+        if (r["status"] == "skipped") != bool(r["error"])
+    ]
+
+
 @dataclass(frozen=True)
 class TableContract:
     filename: str

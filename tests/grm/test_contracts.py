@@ -94,3 +94,15 @@ def test_duplicates_missing_columns_and_foreign_files_are_refused(tmp_path):
 def test_missing_table_says_which_stage_to_run(tmp_path):
     with pytest.raises(FileNotFoundError, match="has no episodes.parquet: run the stage that builds it first"):
         Corpus(tmp_path).read(EPISODES)
+
+
+def test_stage_tables_require_a_reason_for_every_skipped_episode(tmp_path):
+    from grm.contracts import KEYFRAMES
+
+    row = {"episode_id": "a:e", "status": "skipped", "error": None, "provenance": "dataset", "detail": None,
+           "keyframes": [], "names": [], "flagged": False}  # fmt: skip
+    with pytest.raises(ContractError, match="a:e: status skipped with error None"):
+        Corpus(tmp_path).write(KEYFRAMES, pa.Table.from_pylist([row], schema=KEYFRAMES.schema))
+    ok = row | {"status": "ok", "keyframes": [0, 9, 5], "names": ["a", "b"]}
+    with pytest.raises(ContractError, match=r"keyframes \[0, 9, 5\] are not strictly increasing"):
+        Corpus(tmp_path).write(KEYFRAMES, pa.Table.from_pylist([ok], schema=KEYFRAMES.schema))

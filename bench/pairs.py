@@ -24,7 +24,8 @@ from rich.table import Table
 
 from grm.contracts import EPISODES, FRAMES, STATES
 from grm.corpus import Corpus
-from pipeline.frame_store import build_frames, encode_jpeg, referenced_frames, target_size
+from grm.frame_store import encode_jpeg, target_size
+from pipeline.frame_store import build_frames, referenced_frames
 from pipeline.ingest.catalog import load_catalog
 from pipeline.ingest.run import IngestOptions, ingest
 from pipeline.keyframes import build_keyframes

@@ -16,3 +16,5 @@ sources:
         modes: [expert, partial, failure]
     domain: sim
     embodiment: sawyer
+    gripper_key: observation.state[3]       # how far apart the fingers are (keyframe proposals read it)
+    ee_position_key: observation.state[0:3]  # the hand position

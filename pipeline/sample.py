@@ -10,7 +10,7 @@ import pyarrow.compute as pc
 from grm.contracts import EPISODES, KEYFRAMES, STATES
 from grm.corpus import Corpus
 from grm.hops import ROUNDING_MODES, points_per_segment, sample_state_frames
-from pipeline.stage import StageRun
+from grm.stages import StageRun
 
 STAGE = "sample"
 DEFAULT_CHUNK_SIZE = 20  # C, as the authors' command line

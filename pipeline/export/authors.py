@@ -18,10 +18,10 @@ from pathlib import Path
 from grm.atomic import write_atomic
 from grm.contracts import PAIRS
 from grm.corpus import Corpus
+from grm.frame_store import FrameStore
 from grm.score_text import format_score
+from grm.stages import upstream_fingerprints
 from pipeline.export.target import finish_export, prepare_export_dir
-from pipeline.frame_store import FrameStore
-from pipeline.stage import upstream_fingerprints
 
 VIEW_NAMES = {
     "front": "front camera", "top": "overhead camera", "side_left": "left side camera",

@@ -14,10 +14,10 @@ import pyarrow.parquet as pq
 from grm.atomic import write_atomic
 from grm.contracts import PAIRS
 from grm.corpus import Corpus
-from pipeline.export.pair_images import ROLES, PairImages
+from grm.frame_store import FrameStore
+from grm.pair_images import ROLES, PairImages
+from grm.stages import upstream_fingerprints
 from pipeline.export.target import finish_export, prepare_export_dir
-from pipeline.frame_store import FrameStore
-from pipeline.stage import upstream_fingerprints
 
 SPLIT_FILES = {"train": "train", "val": "validation", "test": "test"}  # names datasets recognises
 FIELDS = ["pair_id", "episode_id", "source", "task", "task_text", "hop", "hop_percent", "is_zero_hop",

@@ -209,6 +209,12 @@ def ingest_lerobot(
         str | None, typer.Option(help="Episode or frame column holding success [default: next.success, ...].")
     ] = None,
     outcome: OutcomeOpt = "unknown",
+    gripper_key: Annotated[
+        str | None, typer.Option(help="Column (or COLUMN[i]) telling how open the gripper is, for keyframe proposals.")
+    ] = None,
+    ee_position_key: Annotated[
+        str | None, typer.Option(help="Column slice with the end-effector position, e.g. observation.state[0:3].")
+    ] = None,
     workers: WorkersOpt = 0,
     verify: VerifyOpt = "full",
     val_frac: ValFracOpt = None,
@@ -219,7 +225,7 @@ def ingest_lerobot(
     spec = _spec(
         name=_source_name(path, name), format="lerobot", root=path.resolve(), views=_pairs(view, "--view"),
         domain=domain, embodiment=embodiment, weight=weight, task=task, task_keys=tuple(task_key or ()),
-        success_key=success_key, outcome=outcome,
+        success_key=success_key, outcome=outcome, gripper_key=gripper_key, ee_position_key=ee_position_key,
     )  # fmt: skip
     _run(corpus, [spec], _options(workers, verify, val_frac, test_frac, None), strict)
 

@@ -19,6 +19,7 @@ import polars as pl
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from grm.columns import ColumnRef
 from grm.contracts import EPISODE_SIDECAR, SIDECAR_PATH, ContractError
 from grm.frames import VideoSegment
 from grm.vocabulary import OUTCOMES
@@ -86,6 +87,10 @@ def _frame_columns(spec: SourceSpec, meta, episode_columns: list[str]) -> tuple[
     for key in spec.task_keys:
         if key not in frame_columns:
             raise SourceError(f"{spec.root}: task key {key!r} is not a data column (columns: {sorted(frame_columns)})")
+    for key in (spec.gripper_key, spec.ee_position_key):
+        if key is not None and ColumnRef.parse(key).name not in frame_columns:
+            columns = sorted(frame_columns)
+            raise SourceError(f"{spec.root}: signal column {key!r} is not a data column (columns: {columns})")
     if spec.success_key:
         if spec.success_key in episode_columns:
             return spec.success_key, None

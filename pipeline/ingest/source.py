@@ -7,6 +7,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from grm.columns import ColumnRef
 from grm.vocabulary import CANONICAL_VIEWS, DOMAINS, OUTCOMES, SOURCE_FORMATS, check_choice
 
 SOURCE_NAME = re.compile(r"^[a-z0-9][a-z0-9_.-]*$")
@@ -31,6 +32,9 @@ class SourceSpec:
     success_key: str | None = None  # LeRobot column with the episode's success flag
     outcome: str = "unknown"  # outcome of episodes whose dataset says nothing about success
     episode_glob: str = "episode_*"  # raw_video: episode directories under root
+    # LeRobot columns that keyframe proposals read, e.g. action[6] and observation.state[0:3]
+    gripper_key: str | None = None  # how open the gripper is
+    ee_position_key: str | None = None  # where the end effector is
 
     def __post_init__(self):
         if not SOURCE_NAME.match(self.name):
@@ -42,6 +46,9 @@ class SourceSpec:
             check_choice(view, CANONICAL_VIEWS, f"canonical view (camera {camera!r})")
         if len(set(self.views.values())) != len(self.views):
             raise ValueError(f"source {self.name!r}: two cameras map to the same view in {self.views}")
+        for key in (self.gripper_key, self.ee_position_key):
+            if key is not None:
+                ColumnRef.parse(key)
         if not self.weight > 0:
             raise ValueError(f"source {self.name!r}: weight must be positive, got {self.weight}")
 

@@ -12,11 +12,11 @@ from grm.console import progress_bar
 from grm.contracts import EPISODES, PAIR_EPISODES, PAIRS, STATES
 from grm.corpus import Corpus
 from grm.fingerprint import fingerprint_file
+from grm.stages import StageRun, publish_directory
 from pipeline.executor import LocalExecutor
 from pipeline.pairs.config import PairConfig
 from pipeline.pairs.episode import EpisodeInput, Reference, episode_pairs
 from pipeline.resumable import Task, part_path, run_tasks
-from pipeline.stage import StageRun, publish_directory
 
 STAGE = "pairs"
 SHARD_ROWS = 100_000  # upper bound on the pairs planned into one shard

@@ -8,7 +8,7 @@ from typing import Any
 
 from grm.atomic import write_atomic
 from grm.corpus import Corpus
-from pipeline.stage import upstream_fingerprints
+from grm.stages import upstream_fingerprints
 from pipeline.stats.numbers import compute_stats
 from pipeline.stats.plots import gap_histogram, grid_heatmap, hop_histogram
 

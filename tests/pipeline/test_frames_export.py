@@ -11,11 +11,12 @@ from typer.testing import CliRunner
 from grm.cli import app
 from grm.contracts import EPISODES, FRAME_INDEX, FRAMES, PAIRS
 from grm.corpus import Corpus
+from grm.frame_store import FrameStore, decode_jpeg, target_size
 from grm.frames import FrameReader
 from grm.score_text import parse_score
 from pipeline.export.authors import export_authors
 from pipeline.export.hf import export_hf
-from pipeline.frame_store import FrameStore, build_frames, decode_jpeg, target_size
+from pipeline.frame_store import build_frames
 from pipeline.ingest.catalog import load_catalog
 from pipeline.ingest.run import IngestOptions, ingest
 from pipeline.ingest.source import SourceSpec

@@ -13,11 +13,11 @@ import pytest
 import pipeline.pairs.stage as pairs_stage
 from grm.contracts import PAIR_EPISODES, PAIRS
 from grm.hops import apply_hop, hop_label
+from grm.stages import StaleInputError
 from pipeline.keyframes import build_keyframes
 from pipeline.pairs.config import PairConfig
 from pipeline.pairs.stage import apportion, build_pairs
 from pipeline.sample import build_states
-from pipeline.stage import StaleInputError
 from tests.corpus_builders import episode_row, segments, synthetic_corpus
 
 

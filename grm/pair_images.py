@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections import OrderedDict
 
-from pipeline.frame_store import FrameStore
+from grm.frame_store import FrameStore
 
 ROLES = ("init", "goal", "before", "after")
 

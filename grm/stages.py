@@ -41,12 +41,17 @@ def upstream_fingerprints(corpus: Corpus, stage: str) -> dict[str, str]:
         record = stages.get(dep)
         if record is None:
             raise StaleInputError(f"{corpus.root} has no {dep} output yet: run `grm {dep}` first")
-        if STAGE_DEPENDENCIES[dep] and record.inputs != upstream_fingerprints(corpus, dep):
+        if STAGE_DEPENDENCIES[dep] and _stage_inputs(record) != upstream_fingerprints(corpus, dep):
             raise StaleInputError(
                 f"{corpus.root}: the {dep} output is out of date (its inputs changed): re-run `grm {dep}`"
             )
         out[dep] = fingerprint_json(record.outputs)
     return out
+
+
+def _stage_inputs(record) -> dict[str, str]:
+    """The part of a record's inputs that are upstream stage outputs."""
+    return {k: v for k, v in record.inputs.items() if k in STAGE_DEPENDENCIES}
 
 
 @dataclass(frozen=True)
@@ -59,8 +64,12 @@ class StageRun:
     versions: dict[str, str]
 
     @classmethod
-    def plan(cls, corpus: Corpus, name: str, params: dict[str, Any], *libraries: str) -> StageRun:
-        return cls(name, params, upstream_fingerprints(corpus, name), code_versions(*libraries))
+    def plan(
+        cls, corpus: Corpus, name: str, params: dict[str, Any], *libraries: str, extra_inputs: dict | None = None
+    ) -> StageRun:
+        """`extra_inputs`: fingerprints of inputs that are not stage outputs (e.g. the annotation store)."""
+        inputs = upstream_fingerprints(corpus, name) | (extra_inputs or {})
+        return cls(name, params, inputs, code_versions(*libraries))
 
     def is_done(self, corpus: Corpus) -> bool:
         record = corpus.manifest.stages.get(self.name)

@@ -23,6 +23,8 @@ demo: $(BIN)/.installed
 	$(BIN)/grm pairs --corpus $(DEMO_CORPUS) --view-dropout 0.1 --context-dropout 0.1
 	$(BIN)/grm frames --corpus $(DEMO_CORPUS)
 	$(BIN)/grm stats --corpus $(DEMO_CORPUS)
+	$(BIN)/grm annotate propose --corpus $(DEMO_CORPUS)
+	$(BIN)/grm annotate pairs --corpus $(DEMO_CORPUS) --sample 50
 	$(BIN)/grm export hf --corpus $(DEMO_CORPUS) --out $(DEMO_CORPUS)/export/hf
 	$(BIN)/grm summary --corpus $(DEMO_CORPUS)
 

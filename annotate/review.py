@@ -51,7 +51,7 @@ def log_keyframes(rec: rr.RecordingStream, kind: str, keyframes: list[int], name
     for j, frame in enumerate(keyframes):
         _set_frame(rec, frame, fps)
         name = names[j] if j < len(names) else None
-        rec.log(f"keyframes/{kind}", rr.StateChange(state=name))
+        rec.log(f"keyframes/{kind}", rr.StateChange(state=name) if name else rr.StateChange.cleared())
         what = f"starts {name!r}" if name else "ends the task"
         rec.log("log", rr.TextLog(f"{kind} K{j} = frame {frame} {what} {note}".rstrip(), level=rr.TextLogLevel.INFO))
     curve = progress_curve(keyframes, n_frames)

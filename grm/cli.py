@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import typer
 
+import annotate.cli
 import pipeline.cli
 from grm import __version__
 
@@ -14,6 +15,7 @@ app = typer.Typer(
     pretty_exceptions_show_locals=False,
 )
 pipeline.cli.register(app)
+annotate.cli.register(app)
 
 
 def _version(value: bool) -> None:

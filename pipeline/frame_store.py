@@ -18,12 +18,12 @@ import pyarrow.compute as pc
 from grm.console import progress_bar
 from grm.contracts import EPISODES, FRAME_INDEX, FRAMES, PAIRS
 from grm.corpus import Corpus
+from grm.executor import LocalExecutor
 from grm.fingerprint import fingerprint_file
 from grm.frame_store import check_size, encode_jpeg, target_size
 from grm.frames import FrameReader, FrameReadError, probe_video
 from grm.frames.decode import VideoDecodeError
 from grm.stages import StageRun, publish_directory
-from pipeline.executor import LocalExecutor
 from pipeline.resumable import Task, part_path, run_tasks
 
 STAGE = "frames"

@@ -14,7 +14,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from grm.atomic import write_parquet_atomic
-from pipeline.executor import LocalExecutor
+from grm.executor import LocalExecutor
 
 
 @dataclass(frozen=True)

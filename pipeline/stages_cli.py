@@ -11,8 +11,8 @@ import typer
 from grm.console import console, print_error
 from grm.contracts import FRAME_INDEX, PAIR_EPISODES, ContractError
 from grm.corpus import Corpus
+from grm.executor import default_workers
 from grm.stages import StaleInputError
-from pipeline.executor import default_workers
 
 CorpusOpt = Annotated[Path, typer.Option("--corpus", "-c", help="Corpus directory.")]
 WorkersOpt = Annotated[int, typer.Option(min=0, help="Worker processes; 0 = one per CPU core.")]

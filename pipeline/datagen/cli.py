@@ -9,9 +9,9 @@ import typer
 from rich.table import Table
 
 from grm.console import console, print_error
+from grm.executor import default_workers
 from pipeline.datagen.metaworld.config import CAMERA_VIEWS, MODES, MetaworldConfig
 from pipeline.datagen.metaworld.tasks import TASKS
-from pipeline.executor import default_workers
 
 datagen_app = typer.Typer(help="Generate episodes with known outcomes and ground-truth sub-task keyframes.")
 

@@ -12,8 +12,8 @@ from rich.table import Table
 from grm.console import console, print_error
 from grm.contracts import EPISODES, ContractError
 from grm.corpus import Corpus
+from grm.executor import default_workers
 from grm.splits import SplitFractions
-from pipeline.executor import default_workers
 from pipeline.ingest.catalog import CatalogError, load_catalog
 from pipeline.ingest.run import IngestOptions, SourceResult, ingest
 from pipeline.ingest.source import SourceSpec

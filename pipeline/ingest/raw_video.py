@@ -10,9 +10,9 @@ An episode directory may carry its own task_instruction.json, which wins over th
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
+from grm.authors_format import MetadataError, read_keyframes, read_task_texts
 from grm.frames import VideoSegment
 from pipeline.ingest.candidate import CameraVideo, EpisodeCandidate, resolve_task
 from pipeline.ingest.source import SourceError, SourceSpec
@@ -22,47 +22,8 @@ TASK_FILE = "task_instruction.json"
 KEYFRAMES_FILE = "annotated_keyframes.json"
 
 
-class MetadataError(ValueError):
-    """A metadata file exists but cannot be used."""
-
-
 def _camera_files(episode_dir: Path) -> dict[str, Path]:
     return {p.stem: p for p in sorted(episode_dir.iterdir()) if p.suffix.lower() in VIDEO_SUFFIXES}
-
-
-def read_task_texts(path: Path) -> list[str]:
-    """A task file holds a list of paraphrases (the first is canonical) or a single string."""
-    try:
-        value = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise MetadataError(f"{path}: unreadable task file ({exc})") from exc
-    if isinstance(value, str):
-        value = [value]
-    if not isinstance(value, list) or not all(isinstance(t, str) for t in value):
-        raise MetadataError(f"{path}: expected a list of task strings, got {type(value).__name__}")
-    return value
-
-
-def read_keyframes(path: Path) -> list[dict]:
-    """Sub-task segments as written by the authors' annotation tool (key spelled `anotation`)."""
-    try:
-        value = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise MetadataError(f"{path}: unreadable keyframes ({exc})") from exc
-    if not isinstance(value, list):
-        raise MetadataError(f"{path}: expected a list of segments, got {type(value).__name__}")
-    segments = []
-    for i, item in enumerate(value):
-        name = item.get("anotation", item.get("annotation")) if isinstance(item, dict) else None
-        start = item.get("start_frame_id") if isinstance(item, dict) else None
-        end = item.get("end_frame_id") if isinstance(item, dict) else None
-        if not isinstance(name, str) or type(start) is not int or type(end) is not int:
-            raise MetadataError(
-                f"{path}: segment {i} needs a string 'anotation' and integer "
-                f"'start_frame_id'/'end_frame_id', got {item!r}"
-            )
-        segments.append({"name": name, "start_frame": start, "end_frame": end})
-    return segments
 
 
 def _episode_views(spec: SourceSpec, cameras_seen: set[str]) -> dict[str, str]:

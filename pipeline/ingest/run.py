@@ -11,10 +11,10 @@ import pyarrow.compute as pc
 from grm.console import progress_bar
 from grm.contracts import EPISODE_RECORDS, EPISODES
 from grm.corpus import Corpus
+from grm.executor import LocalExecutor
 from grm.fingerprint import fingerprint_json, fingerprint_tree
 from grm.manifest import StageRecord, code_versions
 from grm.splits import SplitFractions
-from pipeline.executor import LocalExecutor
 from pipeline.ingest.candidate import EpisodeCandidate
 from pipeline.ingest.lerobot import lerobot_candidates
 from pipeline.ingest.raw_video import raw_video_candidates

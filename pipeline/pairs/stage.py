@@ -11,9 +11,9 @@ import pyarrow.compute as pc
 from grm.console import progress_bar
 from grm.contracts import EPISODES, PAIR_EPISODES, PAIRS, STATES
 from grm.corpus import Corpus
+from grm.executor import LocalExecutor
 from grm.fingerprint import fingerprint_file
 from grm.stages import StageRun, publish_directory
-from pipeline.executor import LocalExecutor
 from pipeline.pairs.config import PairConfig
 from pipeline.pairs.episode import EpisodeInput, Reference, episode_pairs
 from pipeline.resumable import Task, part_path, run_tasks

@@ -11,13 +11,13 @@ import polars as pl
 
 from grm.console import progress_bar
 from grm.contracts import SIDECAR_PATH
+from grm.executor import LocalExecutor
 from grm.fingerprint import fingerprint_json
 from grm.manifest import code_versions
 from pipeline.datagen.metaworld.config import MetaworldConfig
 from pipeline.datagen.metaworld.rollout import plan_episodes
 from pipeline.datagen.metaworld.staging import render_to_staging, staged_path
 from pipeline.datagen.metaworld.writer import GENERATION_RECORD, write_dataset
-from pipeline.executor import LocalExecutor
 
 
 class DatagenError(RuntimeError):

@@ -5,6 +5,7 @@ SHELL := /bin/bash
 VENV := .venv
 BIN := $(VENV)/bin
 DEMO_CORPUS ?= corpora/demo
+DEMO_RUN ?= runs/demo-compact
 
 .PHONY: demo test bench clean
 
@@ -25,6 +26,8 @@ demo: $(BIN)/.installed
 	$(BIN)/grm stats --corpus $(DEMO_CORPUS)
 	$(BIN)/grm annotate propose --corpus $(DEMO_CORPUS)
 	$(BIN)/grm annotate pairs --corpus $(DEMO_CORPUS) --sample 50
+	$(BIN)/grm train compact --corpus $(DEMO_CORPUS) --run $(DEMO_RUN) --max-steps 400 --eval-every 100 \
+		$$(test -f $(DEMO_RUN)/run.json && echo --resume)
 	$(BIN)/grm export hf --corpus $(DEMO_CORPUS) --out $(DEMO_CORPUS)/export/hf
 	$(BIN)/grm summary --corpus $(DEMO_CORPUS)
 
@@ -36,6 +39,7 @@ bench: $(BIN)/.installed
 	$(BIN)/python -m bench.ingest
 	$(BIN)/python -m bench.datagen
 	$(BIN)/python -m bench.pairs
+	$(BIN)/python -m bench.train
 
 clean:
-	rm -rf $(VENV) corpora .pytest_cache .ruff_cache
+	rm -rf $(VENV) corpora runs .pytest_cache .ruff_cache

@@ -6,6 +6,7 @@ import typer
 
 import annotate.cli
 import pipeline.cli
+import train.cli
 from grm import __version__
 
 app = typer.Typer(
@@ -16,6 +17,7 @@ app = typer.Typer(
 )
 pipeline.cli.register(app)
 annotate.cli.register(app)
+train.cli.register(app)
 
 
 def _version(value: bool) -> None:

@@ -94,21 +94,33 @@ def write_video(path: Path, frames: list[np.ndarray], fps: int = 15) -> None:
     writer.release()
 
 
+def progress_pattern(frame: int, length: int, tag: int) -> np.ndarray:
+    """A picture whose brightness grows with the episode's progress (something a model can learn from)."""
+    image = pattern(0, tag)
+    image[:, : WIDTH // 2] = 16 + round(200 * frame / max(length - 1, 1))
+    return image
+
+
 def build_raw(
     root: Path,
     lengths: dict[str, int],
     cameras: tuple[str, ...] = ("cam_high", "cam_left_wrist"),
     tasks: list[str] | None = None,
     fps: int = 15,
+    progress_visible: bool = False,
 ) -> Path:
-    """Episodes in the authors' raw layout; camera c shows pattern(frame, tag=c), two keyframe segments each."""
+    """Episodes in the authors' raw layout, two keyframe segments each.
+
+    Camera c shows pattern(frame, tag=c), or with `progress_visible` a brightness that grows with progress.
+    """
     root.mkdir(parents=True, exist_ok=True)
     (root / "task_instruction.json").write_text(json.dumps(tasks or ["stack the cups", "put one cup on the other"]))
     for name, length in lengths.items():
         episode = root / name
         episode.mkdir()
         for c, camera in enumerate(cameras):
-            write_video(episode / f"{camera}.mp4", [pattern(i, c) for i in range(length)], fps)
+            frames = [progress_pattern(i, length, c) if progress_visible else pattern(i, c) for i in range(length)]
+            write_video(episode / f"{camera}.mp4", frames, fps)
         half = length // 2
         segments = [
             {"anotation": "reach", "start_frame_id": 0, "end_frame_id": half},

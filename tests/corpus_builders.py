@@ -47,3 +47,26 @@ def synthetic_corpus(root: Path, rows: list[dict]) -> Corpus:
     sha = corpus.write(EPISODES, table)
     corpus.manifest.record("ingest", StageRecord({"synthetic": True}, {}, {EPISODES.filename: sha}, {}))
     return corpus
+
+
+def labelled_raw_corpus(root: Path, episodes: int = 8, frames: int = 60) -> Corpus:
+    """A corpus of small written videos taken through every labelling stage (pairs and frames at 48 px)."""
+    from pipeline.frame_store import build_frames
+    from pipeline.ingest.run import IngestOptions, ingest
+    from pipeline.ingest.source import SourceSpec
+    from pipeline.keyframes import build_keyframes
+    from pipeline.pairs.config import PairConfig
+    from pipeline.pairs.stage import build_pairs
+    from pipeline.sample import build_states
+    from tests.builders import build_raw
+
+    raw = build_raw(root / "raw", {f"episode_{i:03d}": frames + 5 * i for i in range(episodes)}, progress_visible=True)
+    corpus = Corpus(root / "corpus")
+    views = {"cam_high": "top", "cam_left_wrist": "wrist"}
+    spec = SourceSpec(name="cups", format="raw_video", root=raw, views=views, outcome="success")
+    ingest(corpus, [spec], IngestOptions(splits=SplitFractions(val=0.25, test=0.0)))
+    build_keyframes(corpus)
+    build_states(corpus, chunk_size=4)
+    build_pairs(corpus, PairConfig(pairs_per_episode=40, view_dropout=0.2, context_dropout=0.2))
+    build_frames(corpus, size="48")
+    return corpus

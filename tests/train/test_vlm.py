@@ -1,0 +1,118 @@
+"""The VLM GRM on a tiny Qwen2.5-VL built in code: prompt, labels, SFT, LoRA, constrained answers, runs."""
+
+import numpy as np
+import pytest
+import torch
+from accelerate.commands.config.config_args import load_config_from_file
+from typer.testing import CliRunner
+
+from grm.cli import app
+from grm.score_text import parse_score
+from tests.corpus_builders import labelled_raw_corpus
+from train.hop_model import load_hop_model
+from train.samples import ROLES, PairSample
+from train.vlm.grammar import ANSWERS
+from train.vlm.model import VlmGRM
+from train.vlm.prompt import hop_messages
+from train.vlm.tiny import write_tiny_checkpoint
+from train.vlm.train import VlmTrainOptions, parameter_groups, prepare_model
+
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory):
+    return write_tiny_checkpoint(tmp_path_factory.mktemp("tiny") / "qwen")
+
+
+def samples(n, hop=0.25, views=("front", "wrist")):
+    rng = np.random.default_rng(1)
+    return [
+        PairSample("open the drawer", list(views), [True] * len(views), True, True,
+                   {r: [rng.integers(0, 255, (56, 56, 3), dtype=np.uint8) for _ in views] for r in ROLES}, hop)
+        for _ in range(n)
+    ]  # fmt: skip
+
+
+def test_prompt_names_every_shown_picture_and_leaves_hidden_ones_out():
+    sample = samples(1, views=("front", "top", "wrist"))[0]
+    messages, pictures = hop_messages(sample)
+    slots = [c for c in messages[1]["content"] if c["type"] == "image"]
+    assert len(slots) == len(pictures) == 2 + 2 * 3
+    text = "".join(c.get("text", "") for c in messages[1]["content"])
+    assert "Task: open the drawer" in text and "AFTER, wrist camera" in text and "START" in text
+    sample.view_mask, sample.goal_visible = [False, True, True], False
+    messages, pictures = hop_messages(sample)
+    text = "".join(c.get("text", "") for c in messages[1]["content"])
+    assert len(pictures) == 1 + 2 * 2 and "front camera" not in text and "GOAL" not in text
+    assert "Reference pictures, overhead camera" in text
+
+
+def test_labels_cover_only_the_answer_and_training_lowers_the_loss(checkpoint):
+    grm = VlmGRM.from_pretrained(checkpoint)
+    batch = grm.collate(samples(2, hop=0.15) + samples(1, hop=-0.04))
+    answers = [
+        grm.tokenizer.decode(ids[labels != -100])
+        for ids, labels in zip(batch.inputs["input_ids"], batch.labels, strict=True)
+    ]
+    assert answers == ["<score>+15%</score><|im_end|>"] * 2 + ["<score>-4%</score><|im_end|>"]
+    assert "mm_token_type_ids" in batch.inputs and batch.inputs["pixel_values"].shape[0] > 0
+    torch.manual_seed(0)
+    optimizer = torch.optim.AdamW(grm.model.parameters(), lr=2e-3)
+    losses = []
+    for _ in range(12):
+        loss = grm.loss(batch)
+        loss.backward()
+        optimizer.step()
+        optimizer.zero_grad()
+        losses.append(loss.item())
+    assert losses[-1] < 0.7 * losses[0]
+
+
+def test_constrained_answers_always_parse(checkpoint):
+    grm = VlmGRM.from_pretrained(checkpoint)  # random weights: left alone they would babble
+    inputs = samples(5, views=("front",)) + samples(2, views=("top", "wrist", "left_wrist"))
+    answers = grm.answers(grm.collate_for_prediction(inputs))
+    assert len(answers) == 7 and all(a in ANSWERS for a in answers)
+    hops = grm.predict(inputs, batch_size=3)
+    assert np.all(np.abs(hops) <= 1) and [parse_score(a) / 100 for a in answers] == pytest.approx(list(hops))
+
+
+def test_lora_trains_only_adapters_and_merges_into_the_same_model(checkpoint, tmp_path):
+    grm = prepare_model(VlmTrainOptions(model=str(checkpoint), lora=True, lora_rank=4))
+    trainable = [n for n, p in grm.model.named_parameters() if p.requires_grad]
+    assert trainable and all("lora_" in n and "language_model" in n for n in trainable)
+    assert [g["name"] for g in parameter_groups(grm, VlmTrainOptions(model="x"))] == ["llm"]
+    for p in grm.model.parameters():
+        if p.requires_grad:
+            torch.nn.init.normal_(p, std=0.02)  # LoRA B starts at 0: make the adapters matter
+    batch = grm.collate(samples(2))
+    grm.model.eval()  # no LoRA dropout
+    with torch.no_grad():
+        before = grm.model(**batch.inputs).logits
+    grm.save_pretrained(tmp_path / "merged")
+    merged = load_hop_model(tmp_path / "merged")
+    merged.model.eval()
+    with torch.no_grad():
+        after = merged.model(**batch.inputs).logits
+    torch.testing.assert_close(after, before, atol=1e-4, rtol=1e-4)
+    full = prepare_model(VlmTrainOptions(model=str(checkpoint), lora=False))
+    assert [g["name"] for g in parameter_groups(full, VlmTrainOptions(model="x"))] == ["vision", "projector", "llm"]
+
+
+def test_a_vlm_run_from_the_command_line_loads_back_and_predicts(checkpoint, tmp_path):
+    corpus = labelled_raw_corpus(tmp_path / "c", episodes=4, frames=40)
+    run = tmp_path / "run"
+    result = CliRunner().invoke(app, [
+        "train", "vlm", "-c", str(corpus.root), "--run", str(run), "--model", str(checkpoint), "--max-steps", "3",
+        "--batch-size", "2", "--eval-every", "0", "--workers", "0", "--lr-llm", "1e-3",
+    ])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    model = load_hop_model(run)
+    assert isinstance(model, VlmGRM) and np.all(np.abs(model.predict(samples(2))) <= 1)
+
+
+@pytest.mark.parametrize(("name", "kind"), [("fsdp.yaml", "FSDP"), ("deepspeed_zero3.yaml", "DEEPSPEED")])
+def test_shipped_accelerate_configs_parse(name, kind):
+    config = load_config_from_file(str(ROOT / "train" / "configs" / name))
+    assert config.distributed_type.value == kind and config.mixed_precision == "bf16" and config.num_processes == 8

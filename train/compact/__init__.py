@@ -1,0 +1,1 @@
+"""The compact GRM: a small multi-view transformer trained from scratch on a CPU."""

@@ -1,0 +1,26 @@
+"""`grm train compact`: the compact GRM's run (its parameter groups, identity and loop)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+from pathlib import Path
+
+from accelerate.utils import set_seed
+
+from grm.corpus import Corpus
+from train.compact.model import CompactConfig, CompactGRM
+from train.data import corpus_fingerprint
+from train.loop import TrainArgs, train
+from train.run_dir import open_run
+
+
+def train_compact(corpus: Path, run: Path, config: CompactConfig, args: TrainArgs, lr: float, resume: bool) -> dict:
+    root = Path(corpus).resolve()
+    identity = {
+        "kind": "compact", "corpus": str(root), "corpus_fingerprint": corpus_fingerprint(Corpus(root)),
+        "model": asdict(config), "train": args.identity(), "lr": lr, "parent": None,
+    }  # fmt: skip
+    run = open_run(run, identity, resume)
+    set_seed(args.seed)  # the initial weights belong to the run too
+    model = CompactGRM(config)
+    return train(model, [{"params": model.parameters(), "lr": lr}], root, run, args, config.image_size, resume)

@@ -1,0 +1,140 @@
+"""The training loop, top to bottom: one optimizer step per iteration, checkpoints you can resume bit for bit.
+
+Runs through accelerate, so the same loop runs on a CPU, one GPU, or many GPUs
+and nodes under `accelerate launch` (FSDP, DeepSpeed: see train/configs/).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from accelerate import Accelerator
+from accelerate.utils import set_seed
+from transformers import get_cosine_schedule_with_warmup
+
+from grm.console import console, progress_bar
+from train.data import make_loader
+from train.hop_model import HopModel
+from train.run_dir import append_metrics, checkpoint_dir, latest_checkpoint, prune_checkpoints, truncate_metrics
+
+
+@dataclass(frozen=True)
+class TrainArgs:
+    max_steps: int = 600
+    batch_size: int = 32
+    grad_accum: int = 1
+    weight_decay: float = 0.1
+    warmup_ratio: float = 0.03
+    clip_norm: float = 1.0
+    eval_every: int = 100
+    checkpoint_every: int = 200
+    log_every: int = 10
+    seed: int = 0
+    workers: int = 2
+    mixed_precision: str = "no"  # no | bf16
+
+    def identity(self) -> dict[str, Any]:
+        """What makes two runs the same run (how long it trains and how often it saves may change on resume)."""
+        return {
+            k: v
+            for k, v in asdict(self).items()
+            if k not in ("max_steps", "eval_every", "checkpoint_every", "log_every")
+        }
+
+
+def evaluate_mse(model: HopModel, root: Path, image_size: int | None, batch_size: int) -> tuple[float, int]:
+    """(mean squared hop error on the val split, pairs); NaN answers count as the worst error (4)."""
+    loader = make_loader(root, "val", batch_size, model.collate_for_prediction, image_size, train=False)
+    errors = []
+    for batch in loader:
+        predicted = model.predict_batch(batch)
+        target = np.array(batch_targets(batch))
+        errors.append(np.where(np.isnan(predicted), 4.0, (predicted - target) ** 2))
+    flat = np.concatenate(errors) if errors else np.zeros(0)
+    return (float(flat.mean()) if len(flat) else float("nan")), len(flat)
+
+
+def batch_targets(batch: Any) -> list[float]:
+    hop = batch.hop if hasattr(batch, "hop") else batch["hop"]
+    return hop.tolist()
+
+
+def train(
+    model: HopModel,
+    param_groups: list[dict],
+    root: Path,
+    run: Path,
+    args: TrainArgs,
+    image_size: int | None,
+    resume: bool,
+) -> dict[str, float]:
+    accelerator = Accelerator(gradient_accumulation_steps=args.grad_accum, mixed_precision=args.mixed_precision)
+    set_seed(args.seed)
+    optimizer = torch.optim.AdamW(param_groups, weight_decay=args.weight_decay)
+    scheduler = get_cosine_schedule_with_warmup(
+        optimizer, math.ceil(args.warmup_ratio * args.max_steps), args.max_steps
+    )
+    module, optimizer, scheduler = accelerator.prepare(model.module, optimizer, scheduler)
+
+    step = 0
+    if resume and (checkpoint := latest_checkpoint(run)) is not None:
+        position = json.loads((checkpoint / "position.json").read_text())
+        if position["workers"] != args.workers or position["batch_size"] != args.batch_size:
+            raise ValueError(f"{checkpoint} was written with {position}; resume with the same --workers and batch size")
+        accelerator.load_state(str(checkpoint))
+        step = position["step"]
+        truncate_metrics(run, step)
+        console.print(f"resuming {run} at step {step}")
+    loader = make_loader(root, "train", args.batch_size, model.collate, image_size, args.seed, args.workers,
+                         skip_batches=step * args.grad_accum,
+                         process=(accelerator.process_index, accelerator.num_processes))  # fmt: skip
+    batches = iter(loader)
+    module.train()
+    last: dict[str, float] = {}
+    started, seen = time.perf_counter(), 0
+    with progress_bar() as progress:
+        bar = progress.add_task("train", total=args.max_steps, completed=step)
+        while step < args.max_steps:
+            for _ in range(args.grad_accum):
+                batch = next(batches).to(accelerator.device)
+                with accelerator.accumulate(module):
+                    loss = model.loss(batch, module)
+                    accelerator.backward(loss)
+                    if accelerator.sync_gradients:
+                        accelerator.clip_grad_norm_(module.parameters(), args.clip_norm)
+                    optimizer.step()
+                    scheduler.step()
+                    optimizer.zero_grad()
+                seen += len(batch_targets(batch))
+            step += 1
+            progress.update(bar, advance=1, description=f"train loss {loss.item():.4f}")
+            row = {"step": step, "loss": float(loss.item()), "lr": scheduler.get_last_lr()[0],
+                   "samples_per_s": seen / (time.perf_counter() - started), "val_mse": ""}  # fmt: skip
+            if args.eval_every and (step % args.eval_every == 0 or step == args.max_steps):
+                row["val_mse"], _ = evaluate_mse(model, root, image_size, args.batch_size)
+                module.train()
+            if step % args.log_every == 0 or row["val_mse"] != "" or step == args.max_steps:
+                append_metrics(run, row)
+                last = row
+            if (args.checkpoint_every and step % args.checkpoint_every == 0) or step == args.max_steps:
+                save_checkpoint(accelerator, run, step, args)
+    accelerator.wait_for_everyone()
+    state = accelerator.get_state_dict(module)  # gathers sharded (FSDP, ZeRO-3) weights
+    if accelerator.is_main_process:
+        model.save_pretrained(run / "model", state_dict=state)
+    return last
+
+
+def save_checkpoint(accelerator: Accelerator, run: Path, step: int, args: TrainArgs) -> None:
+    target = checkpoint_dir(run, step)
+    accelerator.save_state(str(target))
+    position = {"step": step, "workers": args.workers, "batch_size": args.batch_size}
+    (target / "position.json").write_text(json.dumps(position) + "\n")  # last: marks the checkpoint complete
+    prune_checkpoints(run)

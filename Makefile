@@ -15,7 +15,7 @@ $(BIN)/.installed: pyproject.toml
 	$(BIN)/python -m pip install --quiet -e ".[dev,sim]"
 	@touch $@
 
-# The main job: every stage that exists, on the embedded default, ending with the corpus summary.
+# The main job: every stage, on the embedded default, ending with the evaluation report on held-out episodes.
 demo: $(BIN)/.installed
 	$(BIN)/grm ingest --catalog catalogs/metaworld-demo.yaml --catalog catalogs/robo-dopamine-example.yaml \
 		--corpus $(DEMO_CORPUS)
@@ -30,6 +30,8 @@ demo: $(BIN)/.installed
 		$$(test -f $(DEMO_RUN)/run.json && echo --resume)
 	$(BIN)/grm export hf --corpus $(DEMO_CORPUS) --out $(DEMO_CORPUS)/export/hf
 	$(BIN)/grm summary --corpus $(DEMO_CORPUS)
+	$(BIN)/grm eval trap --out $(DEMO_CORPUS)/reports/semantic-trap
+	$(BIN)/grm eval report --corpus $(DEMO_CORPUS) --run $(DEMO_RUN) --out $(DEMO_CORPUS)/reports/eval
 
 test: $(BIN)/.installed
 	$(BIN)/ruff check .
@@ -40,6 +42,7 @@ bench: $(BIN)/.installed
 	$(BIN)/python -m bench.datagen
 	$(BIN)/python -m bench.pairs
 	$(BIN)/python -m bench.train
+	$(BIN)/python -m bench.reward
 
 clean:
 	rm -rf $(VENV) corpora runs .pytest_cache .ruff_cache

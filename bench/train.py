@@ -60,11 +60,14 @@ def main() -> None:
 
     rng = np.random.default_rng(0)
     model.eval()
-    pictures = {r: [rng.integers(0, 255, (64, 64, 3), dtype=np.uint8) for _ in range(2)] for r in ROLES}
-    sample = PairSample("stack the cups", ["top", "wrist"], [True, True], True, True, pictures)
+
+    def sample() -> PairSample:  # pictures of its own: nothing shared for the collate to encode once
+        pictures = {r: [rng.integers(0, 255, (64, 64, 3), dtype=np.uint8) for _ in range(2)] for r in ROLES}
+        return PairSample("stack the cups", ["top", "wrist"], [True, True], True, True, pictures)
+
     rates = {}
     for batch in (1, 64):
-        inputs = model.collate([sample] * batch)
+        inputs = model.collate([sample() for _ in range(batch)])
         model.predict_batch(inputs)
         repeats = 200 if batch == 1 else 10
         start = time.perf_counter()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import typer
 
 import annotate.cli
+import eval.cli
 import pipeline.cli
 import train.cli
 from grm import __version__
@@ -18,6 +19,7 @@ app = typer.Typer(
 pipeline.cli.register(app)
 annotate.cli.register(app)
 train.cli.register(app)
+eval.cli.register(app)
 
 
 def _version(value: bool) -> None:

@@ -52,8 +52,8 @@ def hop_percent(hop: float) -> int:
     return int(math.copysign(math.floor(abs(hop) * 100 + 0.5), hop))
 
 
-def apply_hop(progress: float, hop: float) -> float:
-    """Progress after a hop: stays in [0, 1] for progress in [0, 1] and hop in [-1, 1]."""
-    if hop >= 0:
-        return progress + (1 - progress) * hop  # eq. 3: P + (1 - P) H
-    return progress + progress * hop  # eq. 4: P + P H
+def apply_hop(progress, hop):
+    """Progress after a hop (floats or arrays): stays in [0, 1] for progress in [0, 1] and hop in [-1, 1]."""
+    progress, hop = np.asarray(progress, dtype=float), np.asarray(hop, dtype=float)
+    out = np.where(hop >= 0, progress + (1 - progress) * hop, progress + progress * hop)  # eq. 3-4: P + (1-P)H | P + PH
+    return float(out) if out.ndim == 0 else out

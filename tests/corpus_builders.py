@@ -49,7 +49,9 @@ def synthetic_corpus(root: Path, rows: list[dict]) -> Corpus:
     return corpus
 
 
-def labelled_raw_corpus(root: Path, episodes: int = 8, frames: int = 60) -> Corpus:
+def labelled_raw_corpus(
+    root: Path, episodes: int = 8, frames: int = 60, splits: SplitFractions | None = None
+) -> Corpus:
     """A corpus of small written videos taken through every labelling stage (pairs and frames at 48 px)."""
     from pipeline.frame_store import build_frames
     from pipeline.ingest.run import IngestOptions, ingest
@@ -64,7 +66,7 @@ def labelled_raw_corpus(root: Path, episodes: int = 8, frames: int = 60) -> Corp
     corpus = Corpus(root / "corpus")
     views = {"cam_high": "top", "cam_left_wrist": "wrist"}
     spec = SourceSpec(name="cups", format="raw_video", root=raw, views=views, outcome="success")
-    ingest(corpus, [spec], IngestOptions(splits=SplitFractions(val=0.25, test=0.0)))
+    ingest(corpus, [spec], IngestOptions(splits=splits or SplitFractions(val=0.25, test=0.0)))
     build_keyframes(corpus)
     build_states(corpus, chunk_size=4)
     build_pairs(corpus, PairConfig(pairs_per_episode=40, view_dropout=0.2, context_dropout=0.2))

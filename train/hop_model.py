@@ -17,6 +17,7 @@ MODEL_FILE = "grm_model.json"  # {"kind": ...}: which class reads the folder
 
 class HopModel(ABC):
     kind: str
+    prediction_batch_size: int = 64  # samples per model call when the caller does not say
 
     @abstractmethod
     def collate(self, samples: list[PairSample]) -> Any:
@@ -39,7 +40,8 @@ class HopModel(ABC):
     def predict_batch(self, batch: Any) -> np.ndarray:
         """Hops in [-1, 1] for a collated batch; NaN where the model gave no usable answer."""
 
-    def predict(self, samples: list[PairSample], batch_size: int = 64) -> np.ndarray:
+    def predict(self, samples: list[PairSample], batch_size: int | None = None) -> np.ndarray:
+        batch_size = batch_size or self.prediction_batch_size
         out = [
             self.predict_batch(self.collate_for_prediction(samples[i : i + batch_size]))
             for i in range(0, len(samples), batch_size)

@@ -37,7 +37,8 @@ def samples(n, views=("top", "wrist"), size=32, hop=0.5):
 def test_one_model_serves_any_number_of_views_and_hidden_context():
     model = CompactGRM(CONFIG)
     batch = model.collate(samples(3, views=("front",)) + samples(2, views=("top", "wrist", "left_wrist")))
-    assert batch.images.shape == (5, 4, 4, 3, 32, 32) and batch.present.sum(dim=(1, 2)).tolist() == [4, 4, 4, 12, 12]
+    assert batch.slots.shape == (5, 4, 4) and batch.present.sum(dim=(1, 2)).tolist() == [4, 4, 4, 12, 12]
+    assert batch.images.shape == (36, 3, 32, 32)  # only the pictures shown, each once
     hidden = samples(1)[0]
     hidden.goal_visible, hidden.view_mask = False, [True, False]
     first_view = [True, False, False, False]
@@ -73,7 +74,7 @@ def test_stream_is_seeded_splits_apart_and_skips_exactly(corpus):
     assert [s.pair_id for _, s in zip(range(50), skipped, strict=False)] == train[10:60]
     loader = make_loader(corpus.root, "train", 8, CompactGRM(CONFIG).collate, 32, seed=1, workers=2)
     batch = next(iter(loader))
-    assert batch.images.shape[0] == 8
+    assert batch.slots.shape[0] == 8
 
 
 def test_training_lowers_the_loss(corpus, tmp_path):

@@ -50,8 +50,8 @@ def task_word_ids(text: str, buckets: int) -> list[int]:
 
 @dataclass
 class CompactBatch:
-    images: torch.Tensor  # (B, 4 roles, V, 3, S, S) uint8
-    present: torch.Tensor  # (B, 4, V) bool: the model may look at this picture
+    images: torch.Tensor  # (K, 3, S, S) uint8: each distinct picture the model may look at, once
+    slots: torch.Tensor  # (B, 4 roles, V) long: which of `images` fills the slot, -1 where nothing is shown
     view_ids: torch.Tensor  # (B, V) long: canonical view index
     words: torch.Tensor  # flat word ids of every task
     word_offsets: torch.Tensor  # (B,) start of each task in `words`
@@ -59,7 +59,12 @@ class CompactBatch:
 
     def to(self, device) -> CompactBatch:
         return CompactBatch(*(None if t is None else t.to(device) for t in (
-            self.images, self.present, self.view_ids, self.words, self.word_offsets, self.hop)))  # fmt: skip
+            self.images, self.slots, self.view_ids, self.words, self.word_offsets, self.hop)))  # fmt: skip
+
+    @property
+    def present(self) -> torch.Tensor:
+        """(B, 4, V) bool: the model may look at this picture."""
+        return self.slots >= 0
 
 
 class ImageEncoder(nn.Module):
@@ -82,6 +87,7 @@ class ImageEncoder(nn.Module):
 
 class CompactGRM(nn.Module, HopModel):
     kind = "compact"
+    prediction_batch_size = 256  # shared pictures are encoded once per batch, so bigger batches are cheaper per hop
 
     def __init__(self, config: CompactConfig):
         super().__init__()
@@ -101,10 +107,13 @@ class CompactGRM(nn.Module, HopModel):
         self.register_buffer("std", torch.tensor([0.229, 0.224, 0.225]).view(1, 3, 1, 1), persistent=False)
 
     def collate(self, samples: list[PairSample]) -> CompactBatch:
+        """Pictures shared by several samples (the same array object: s_init, s_goal and frames of an episode
+        evaluated from every perspective) are stored and encoded once per batch; hidden ones not at all."""
         c, n = self.config, len(samples)
-        images = torch.zeros((n, len(ROLES), c.max_views, 3, c.image_size, c.image_size), dtype=torch.uint8)
-        present = torch.zeros((n, len(ROLES), c.max_views), dtype=torch.bool)
+        slots = torch.full((n, len(ROLES), c.max_views), -1, dtype=torch.long)
         view_ids = torch.zeros((n, c.max_views), dtype=torch.long)
+        pictures: list[torch.Tensor] = []
+        seen: dict[int, int] = {}  # id(picture) -> its row in `pictures`; the samples keep every picture alive
         words, offsets = [], []
         for i, s in enumerate(samples):
             if len(s.views) > c.max_views:
@@ -115,20 +124,26 @@ class CompactGRM(nn.Module, HopModel):
                 for v, (picture, keep) in enumerate(zip(s.images[role], s.view_mask, strict=True)):
                     if picture.shape[:2] != (c.image_size, c.image_size):
                         raise ValueError(f"{s.pair_id}: pictures must be {c.image_size}px squares, got {picture.shape}")
-                    images[i, r, v] = torch.from_numpy(np.ascontiguousarray(picture)).permute(2, 0, 1)
-                    present[i, r, v] = keep and visible
+                    if not (keep and visible):
+                        continue
+                    if id(picture) not in seen:
+                        seen[id(picture)] = len(pictures)
+                        pictures.append(torch.from_numpy(np.ascontiguousarray(picture)).permute(2, 0, 1))
+                    slots[i, r, v] = seen[id(picture)]
             offsets.append(len(words))
             words.extend(task_word_ids(s.task, c.task_buckets))
         hops = [s.hop for s in samples]
         return CompactBatch(
-            images, present, view_ids, torch.tensor(words), torch.tensor(offsets),
+            torch.stack(pictures), slots, view_ids, torch.tensor(words), torch.tensor(offsets),
             torch.tensor(hops, dtype=torch.float32) if all(h is not None for h in hops) else None,
         )  # fmt: skip
 
     def encode(self, batch: CompactBatch) -> torch.Tensor:
-        n, roles, views = batch.present.shape
-        pictures = batch.images.flatten(0, 2).float().div(255).sub(self.mean).div(self.std)
-        tokens = self.encoder(pictures).view(n, roles, views, -1)
+        n, roles, views = batch.slots.shape
+        present = batch.present
+        encoded = self.encoder(batch.images.float().div(255).sub(self.mean).div(self.std))
+        tokens = encoded.new_zeros((n, roles, views, encoded.shape[-1]))
+        tokens[present] = encoded[batch.slots[present]]
         role_ids = torch.arange(roles, device=tokens.device).view(1, roles, 1)
         tokens = tokens + self.role(role_ids) + self.view(batch.view_ids).unsqueeze(1)
         task = self.task(batch.words, batch.word_offsets) + self.role.weight[roles + 1]

@@ -41,6 +41,7 @@ class VlmBatch:
 
 class VlmGRM(HopModel):
     kind = "vlm"
+    prediction_batch_size = 8  # each sample carries up to 4 roles x views pictures through generate()
 
     def __init__(self, model: Qwen2_5_VLForConditionalGeneration, processor: Qwen2_5_VLProcessor,
                  options: VlmOptions | None = None):  # fmt: skip

@@ -1,0 +1,166 @@
+"""GRMReward online against the offline curves, batched environments, and the gymnasium wrappers on Metaworld."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import pipeline.datagen.metaworld  # noqa: F401  (sets MUJOCO_GL=egl before MuJoCo loads)
+from eval.evaluate import EvalConfig, held_out_cases
+from eval.perspectives import load_episode_frames, predict_hops, progress_curves
+from eval.reward import GRMReward, GRMRewardVectorWrapper, GRMRewardWrapper, RewardConfig
+from grm.shaping import grm_reward, naive_reward
+
+
+@pytest.fixture(scope="module")
+def episodes(trained):
+    """Two held-out episodes' frames every 4th frame, at the model's 32 px and at the stored 48 px."""
+    corpus, _, model = trained
+    cases = held_out_cases(corpus, EvalConfig())
+    frames = [list(range(0, c.episode["n_frames"], 4)) for c in cases]
+    small = [load_episode_frames(c.episode, f, 32) for c, f in zip(cases, frames, strict=True)]
+    large = [load_episode_frames(c.episode, f, 48) for c, f in zip(cases, frames, strict=True)]
+    return model, small, large
+
+
+def at(ep, t):
+    return {v: ep.pictures[v][t] for v in ep.pictures}
+
+
+@pytest.mark.parametrize("consistency", [True, False])
+def test_online_progress_is_the_offline_curve(episodes, consistency):
+    model, small, _ = episodes
+    ep = small[0]
+    offline = progress_curves(ep.frames, predict_hops(model, [ep])[0], alpha=20.0)
+    expected = offline.progress["fused+consistency" if consistency else "fused"]
+    reward = GRMReward(model, RewardConfig(consistency=consistency, gamma=0.9))
+    online = [reward.reset([at(ep, 0)], ep.episode["task"], ep.goal)[0]]
+    for t in range(1, len(ep.frames)):
+        step = reward.step([at(ep, t)])
+        assert step.previous_progress[0] == pytest.approx(online[-1])
+        assert step.reward[0] == pytest.approx(grm_reward(online[-1], step.progress[0], 0.9))
+        online.append(step.progress[0])
+    np.testing.assert_allclose(online, expected, atol=1e-5)
+    assert online[-1] > 0.8  # the trained model sees these episodes finish
+
+
+def test_environments_step_together_as_they_would_alone(episodes):
+    model, small, large = episodes
+    a, b = small
+    together = GRMReward(model)
+    together.reset([at(a, 0), at(b, 0), at(a, 0)], [a.episode["task"], b.episode["task"], "a different task"],
+                   [a.goal, b.goal, None])  # fmt: skip
+    alone = [GRMReward(model) for _ in range(3)]
+    tasks = (a.episode["task"], b.episode["task"], "a different task")
+    for r, ep, task, goal in zip(alone, (a, b, a), tasks, (a.goal, b.goal, None), strict=True):
+        r.reset([at(ep, 0)], task, goal)
+    for t in range(1, 6):
+        step = together.step([at(a, t), at(b, t), at(a, t)])
+        for k, (r, ep) in enumerate(zip(alone, (a, b, a), strict=True)):
+            assert step.progress[k] == pytest.approx(r.step([at(ep, t)]).progress[0], abs=1e-5)
+    np.testing.assert_allclose(step.hops[2, 2], step.hops[2, 1])  # no goal: backward falls back to forward
+    before = together.progress.copy()
+    restarted = together.reset([at(b, 0)], b.episode["task"], b.goal, envs=[0])
+    assert together.progress[0] == restarted[0] and together.progress[1:].tolist() == before[1:].tolist()
+    step = together.step([at(b, 1)], envs=[0])
+    assert step.envs.tolist() == [0] and together.progress[1:].tolist() == before[1:].tolist()
+    resized = GRMReward(model)  # 48 px observations are resized to the model's 32 px
+    assert resized.reset([at(large[0], 0)], a.episode["task"])[0] == pytest.approx(
+        GRMReward(model).reset([at(small[0], 0)], a.episode["task"])[0], abs=0.05)  # fmt: skip
+    naive = GRMReward(model, RewardConfig(naive=True))
+    naive.reset([at(a, 0)], a.episode["task"], a.goal)
+    step = naive.step([at(a, 3)])
+    assert step.reward[0] == pytest.approx(naive_reward(step.previous_progress[0], step.progress[0]))
+
+
+def test_bad_observations_are_named(episodes):
+    model, small, _ = episodes
+    reward = GRMReward(model)
+    with pytest.raises(RuntimeError, match="before reset"):
+        reward.step([at(small[0], 1)])
+    reward.reset([at(small[0], 0)], "stack the cups")
+    with pytest.raises(ValueError, match=r"step of environment 0: views \['top'\]"):
+        reward.step([{"top": small[0].pictures["top"][1]}])
+    with pytest.raises(ValueError, match="HxWx3 uint8"):
+        reward.step([{v: p.astype(np.float32) for v, p in at(small[0], 1).items()}])
+    with pytest.raises(ValueError, match="2 observations for 1 environments"):
+        reward.step([at(small[0], 1)] * 2)
+
+
+@pytest.fixture
+def metaworld_env():
+    """Makes reach-v3 environments with a 32 px camera rig; their renderers are closed afterwards."""
+    from metaworld.env_dict import ALL_V3_ENVIRONMENTS_GOAL_OBSERVABLE
+
+    from pipeline.datagen.metaworld.render import CameraRig
+
+    made = []
+
+    def make(max_steps):
+        env = ALL_V3_ENVIRONMENTS_GOAL_OBSERVABLE["reach-v3-goal-observable"](seed=0)
+        env.max_path_length = max_steps  # Metaworld truncates here itself
+        env.rig = CameraRig(env.model, 32)
+        made.append(env)
+        return env
+
+    yield make
+    for env in made:
+        env.rig.close()
+        env.close()
+
+
+def rendered(env, _observation):
+    """The views the GRM looks at: Metaworld's top and gripper cameras as top and wrist."""
+    env = env.unwrapped
+    images = env.rig.render(env.data, ["topview", "gripperPOV"])
+    return {"top": images["topview"], "wrist": images["gripperPOV"]}
+
+
+def test_the_wrapper_runs_a_gymnasium_loop_on_metaworld(trained, metaworld_env):
+    import metaworld.policies
+
+    _, _, model = trained
+    policy = metaworld.policies.SawyerReachV3Policy()
+    env = GRMRewardWrapper(metaworld_env(12), GRMReward(model, RewardConfig(gamma=0.95)), "reach the goal",
+                           rendered, mode="augment")  # fmt: skip
+    observation, info = env.reset(seed=1)
+    previous, steps = info["grm_progress"], 0
+    truncated = False
+    while not truncated:
+        observation, reward, terminated, truncated, info = env.step(policy.get_action(observation))
+        steps += 1
+        assert 0 <= info["grm_progress"] <= 1 and info["grm_previous_progress"] == previous
+        shaped = grm_reward(previous, info["grm_progress"], 0.95)
+        assert info["grm_reward"] == pytest.approx(shaped) and reward == pytest.approx(shaped + info["env_reward"])
+        previous = info["grm_progress"]
+    assert steps == 12 and not terminated
+    stopping = GRMRewardWrapper(metaworld_env(12), GRMReward(model, RewardConfig(delta=1.0)), "reach the goal",
+                                rendered, terminate_on_gold=True)  # fmt: skip
+    observation, _ = stopping.reset(seed=1)
+    _, reward, terminated, _, info = stopping.step(policy.get_action(observation))
+    assert terminated and info["grm_gold"] == 1.0  # every Phi counts as done with delta = 1
+    with pytest.raises(ValueError, match="mode must be one of"):
+        GRMRewardWrapper(metaworld_env(5), GRMReward(model), "reach", rendered, mode="add")
+
+
+def test_the_vector_wrapper_restarts_episodes_the_vector_env_resets(trained, metaworld_env):
+    _, _, model = trained
+    envs = gym.vector.SyncVectorEnv([lambda: metaworld_env(4), lambda: metaworld_env(6)])
+
+    def pictures(venv, _observations):
+        return [rendered(e, None) for e in venv.envs]
+
+    wrapped = GRMRewardVectorWrapper(envs, GRMReward(model), "reach the goal", pictures, mode="augment")
+    envs.action_space.seed(0)
+    _, info = wrapped.reset(seed=[0, 1])
+    assert info["grm_progress"].shape == (2,)
+    for t in range(1, 9):
+        _, rewards, terminated, truncated, info = wrapped.step(envs.action_space.sample())
+        assert np.all((info["grm_progress"] >= 0) & (info["grm_progress"] <= 1)) and not terminated.any()
+        np.testing.assert_allclose(rewards, info["grm_reward"] + info["env_reward"])
+        assert truncated.tolist() == [t == 4, t == 6]
+        restarted = [t == 5, t == 7]  # the vector env resets a sub-environment on the step after it ended
+        for k in np.flatnonzero(restarted):
+            fresh = GRMReward(model).reset([rendered(envs.envs[k], None)], "reach the goal")[0]
+            assert info["grm_reward"][k] == 0 and info["grm_progress"][k] == pytest.approx(fresh, abs=1e-5)
+        for k in np.flatnonzero(~np.array(restarted)):
+            assert info["grm_reward"][k] != 0

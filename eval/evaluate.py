@@ -28,6 +28,7 @@ from grm.judgment import JUDGMENTS, OUTCOME_OF, JudgmentThresholds, judge
 from train.hop_model import HopModel
 
 JUDGED_PERSPECTIVE = "fused+consistency"
+ROBUSTNESS_METHODS = ("fused", JUDGED_PERSPECTIVE)  # the plain mean has no lag; the checked update has
 
 
 @dataclass(frozen=True)
@@ -177,14 +178,16 @@ def interval_robustness(model: HopModel, image_size: int | None, cases: list[Epi
     finest = min(config.robustness_strides)
     episode_ids = [c.episode["episode_id"] for c in cases]
     out: dict[str, Any] = {"strides": list(config.robustness_strides), "episodes": episode_ids, "divergence": {}}
-    for stride, curves in per_stride.items():
-        gaps = []
-        for case, curve, reference in zip(cases, curves, per_stride[finest], strict=True):
-            grid = np.arange(case.episode["n_frames"])
-            a = np.interp(grid, curve.frames, curve.progress[JUDGED_PERSPECTIVE])
-            b = np.interp(grid, reference.frames, reference.progress[JUDGED_PERSPECTIVE])
-            gaps.append(float(np.abs(a - b).mean()))
-        out["divergence"][str(stride)] = float(np.mean(gaps)) if gaps else None
+    for method in ROBUSTNESS_METHODS:
+        out["divergence"][method] = {}
+        for stride, curves in per_stride.items():
+            gaps = []
+            for case, curve, reference in zip(cases, curves, per_stride[finest], strict=True):
+                grid = np.arange(case.episode["n_frames"])
+                a = np.interp(grid, curve.frames, curve.progress[method])
+                b = np.interp(grid, reference.frames, reference.progress[method])
+                gaps.append(float(np.abs(a - b).mean()))
+            out["divergence"][method][str(stride)] = float(np.mean(gaps)) if gaps else None
     out["curves"] = {str(s): [{"frames": c.frames, "progress": c.progress[JUDGED_PERSPECTIVE].tolist()} for c in cs]
                      for s, cs in per_stride.items()}  # fmt: skip
     return out

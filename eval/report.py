@@ -158,8 +158,9 @@ def _write_report_files(results: dict[str, Any], out: Path, plots: int, recordin
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=str) + "\n")
     c = results["config"]
     goal = "no goal image" if c["no_goal"] else "goal = last frame"
-    divergence = ", ".join(
-        f"stride {s}: {v:.3f}" for s, v in (robustness or {"divergence": {}})["divergence"].items() if v is not None
+    divergence = "; ".join(
+        f"{method}: " + ", ".join(f"stride {s} {v:.3f}" for s, v in by_stride.items() if v is not None)
+        for method, by_stride in (robustness or {"divergence": {}})["divergence"].items()
     )
     recorded = len(list(results["curves"])[:recordings])
     text = "\n".join([

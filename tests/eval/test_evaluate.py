@@ -41,9 +41,11 @@ def test_every_perspective_and_baseline_is_scored_on_the_same_episodes(results):
 
 
 def test_robustness_compares_each_stride_with_the_finest(results):
-    divergence = results["robustness"]["divergence"]
-    assert list(divergence) == ["5", "10", "20"] and divergence["5"] == 0.0
-    assert all(0 <= d < 0.5 for d in divergence.values())
+    for method in ("fused", "fused+consistency"):
+        divergence = results["robustness"]["divergence"][method]
+        assert list(divergence) == ["5", "10", "20"] and divergence["5"] == 0.0
+        assert all(0 <= d < 0.5 for d in divergence.values())
+        assert divergence["20"] > 0  # a coarser interval changes the curve somewhat
 
 
 def test_no_goal_and_shuffled_variants(trained):

@@ -88,24 +88,22 @@ def test_bad_observations_are_named(episodes):
 
 @pytest.fixture
 def metaworld_env():
-    """Makes reach-v3 environments with a 32 px camera rig; their renderers are closed afterwards."""
-    from metaworld.env_dict import ALL_V3_ENVIRONMENTS_GOAL_OBSERVABLE
+    """Metaworld environments with a 32 px camera rig (the process's cached scenes: no extra EGL contexts)."""
+    from pipeline.datagen.metaworld.rollout import scene_for
 
-    from pipeline.datagen.metaworld.render import CameraRig
+    originals = {}  # the cached scenes serve other tests too: leave them as found
 
-    made = []
-
-    def make(max_steps):
-        env = ALL_V3_ENVIRONMENTS_GOAL_OBSERVABLE["reach-v3-goal-observable"](seed=0)
+    def make(task, max_steps):
+        scene = scene_for(task, 32)
+        env, env.rig = scene.env, scene.rig
+        originals.setdefault(id(env), (env, env.max_path_length))
         env.max_path_length = max_steps  # Metaworld truncates here itself
-        env.rig = CameraRig(env.model, 32)
-        made.append(env)
         return env
 
     yield make
-    for env in made:
-        env.rig.close()
-        env.close()
+    for env, steps in originals.values():
+        env.max_path_length = steps
+        env.reset()
 
 
 def rendered(env, _observation):
@@ -120,7 +118,7 @@ def test_the_wrapper_runs_a_gymnasium_loop_on_metaworld(trained, metaworld_env):
 
     _, _, model = trained
     policy = metaworld.policies.SawyerReachV3Policy()
-    env = GRMRewardWrapper(metaworld_env(12), GRMReward(model, RewardConfig(gamma=0.95)), "reach the goal",
+    env = GRMRewardWrapper(metaworld_env("reach-v3", 12), GRMReward(model, RewardConfig(gamma=0.95)), "reach the goal",
                            rendered, mode="augment")  # fmt: skip
     observation, info = env.reset(seed=1)
     previous, steps = info["grm_progress"], 0
@@ -133,18 +131,19 @@ def test_the_wrapper_runs_a_gymnasium_loop_on_metaworld(trained, metaworld_env):
         assert info["grm_reward"] == pytest.approx(shaped) and reward == pytest.approx(shaped + info["env_reward"])
         previous = info["grm_progress"]
     assert steps == 12 and not terminated
-    stopping = GRMRewardWrapper(metaworld_env(12), GRMReward(model, RewardConfig(delta=1.0)), "reach the goal",
-                                rendered, terminate_on_gold=True)  # fmt: skip
+    done_at_once = GRMReward(model, RewardConfig(delta=1.0))
+    stopping = GRMRewardWrapper(metaworld_env("reach-v3", 12), done_at_once, "reach the goal", rendered,
+                                terminate_on_gold=True)  # fmt: skip
     observation, _ = stopping.reset(seed=1)
     _, reward, terminated, _, info = stopping.step(policy.get_action(observation))
     assert terminated and info["grm_gold"] == 1.0  # every Phi counts as done with delta = 1
     with pytest.raises(ValueError, match="mode must be one of"):
-        GRMRewardWrapper(metaworld_env(5), GRMReward(model), "reach", rendered, mode="add")
+        GRMRewardWrapper(metaworld_env("reach-v3", 5), GRMReward(model), "reach", rendered, mode="add")
 
 
 def test_the_vector_wrapper_restarts_episodes_the_vector_env_resets(trained, metaworld_env):
     _, _, model = trained
-    envs = gym.vector.SyncVectorEnv([lambda: metaworld_env(4), lambda: metaworld_env(6)])
+    envs = gym.vector.SyncVectorEnv([lambda: metaworld_env("reach-v3", 4), lambda: metaworld_env("push-v3", 6)])
 
     def pictures(venv, _observations):
         return [rendered(e, None) for e in venv.envs]

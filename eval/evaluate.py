@@ -17,6 +17,7 @@ from eval.perspectives import (
     PAPER_LIBERO_ALPHA,
     PERSPECTIVES,
     Curves,
+    EpisodeFrames,
     load_episode_frames,
     predict_hops,
     progress_curves,
@@ -72,16 +73,22 @@ def held_out_cases(corpus: Corpus, config: EvalConfig) -> list[EpisodeCase]:
     return cases[: config.max_episodes] if config.max_episodes else cases
 
 
-def _curves(model: HopModel, image_size: int | None, cases: list[EpisodeCase], frames: list[list[int]],
-            config: EvalConfig) -> list[Curves]:  # fmt: skip
-    loaded = [load_episode_frames(c.episode, f, image_size, init_frame=c.keyframes[0], no_goal=config.no_goal)
-              for c, f in zip(cases, frames, strict=True)]  # fmt: skip
-    hops = predict_hops(model, loaded, config.batch_size)
-    curves = [
-        progress_curves(f, h, config.alpha, config.eps, config.no_goal) for f, h in zip(frames, hops, strict=True)
-    ]
+def _read(case: EpisodeCase, image_size: int | None, config: EvalConfig, strides: tuple[int, ...]) -> EpisodeFrames:
+    """Every frame the case's evaluation asks for (its densities, then `strides`), decoded in one pass."""
+    e = case.episode
+    lists = [evaluation_frames(d, e, case.keyframes, case.states, config.stride) for d in config.densities
+             if d == "dense" or e["outcome"] in config.voc_outcomes]  # fmt: skip
+    lists += [evaluation_frames("dense", e, case.keyframes, case.states, s) for s in strides]
+    frames = sorted(set().union(*lists))
+    return load_episode_frames(e, frames, image_size, init_frame=case.keyframes[0], no_goal=config.no_goal)
+
+
+def _curves(model: HopModel, episodes: list[EpisodeFrames], config: EvalConfig) -> list[Curves]:
+    hops = predict_hops(model, episodes, config.batch_size)
+    curves = [progress_curves(ep.frames, h, config.alpha, config.eps, config.no_goal)
+              for ep, h in zip(episodes, hops, strict=True)]  # fmt: skip
     rng = np.random.default_rng(config.seed)
-    for curve, ep in zip(curves, loaded, strict=True):
+    for curve, ep in zip(curves, episodes, strict=True):
         curve.progress["distance-to-goal"] = distance_to_goal(ep)
         curve.progress["random"] = random_progress(len(curve.frames), rng)
     return curves
@@ -106,15 +113,24 @@ def evaluate(corpus: Corpus, model: HopModel, image_size: int | None, config: Ev
     cases = held_out_cases(corpus, config)
     voc_cases = [c for c in cases if c.episode["outcome"] in config.voc_outcomes]
     rng = np.random.default_rng(config.seed)
+    robust = {c.episode["episode_id"] for c in voc_cases[:5]}  # the trajectories compared across strides
     rows, dense_curves = [], {}
     methods = [*PERSPECTIVES, *BASELINES]
     with progress_bar() as progress:
-        bar = progress.add_task("evaluate", total=len(config.densities) + 1 + len(config.robustness_strides))
+        bar = progress.add_task(
+            "evaluate", total=len(cases) + len(config.densities) + 1 + len(config.robustness_strides)
+        )
+        read = {}
+        for c in cases:
+            eid = c.episode["episode_id"]
+            read[eid] = _read(c, image_size, config, config.robustness_strides if eid in robust else ())
+            progress.advance(bar)
         for density in config.densities:
             chosen = cases if density == "dense" else voc_cases
             frames = [evaluation_frames(density, c.episode, c.keyframes, c.states, config.stride) for c in chosen]
             shown = [list(rng.permutation(f)) if config.shuffled else f for f in frames]
-            for case, curve in zip(chosen, _curves(model, image_size, chosen, shown, config), strict=True):
+            looked_at = [read[c.episode["episode_id"]].at(f) for c, f in zip(chosen, shown, strict=True)]
+            for case, curve in zip(chosen, _curves(model, looked_at, config), strict=True):
                 if density == "dense":
                     dense_curves[case.episode["episode_id"]] = curve
                 if case.episode["outcome"] not in config.voc_outcomes:
@@ -135,7 +151,8 @@ def evaluate(corpus: Corpus, model: HopModel, image_size: int | None, config: Ev
                               "outcome": case.episode["outcome"], "judged": label,
                               "correct": OUTCOME_OF[label] == case.episode["outcome"]})  # fmt: skip
         progress.advance(bar)
-        robustness = interval_robustness(model, image_size, voc_cases[:5], config, progress, bar)
+        reusable = {} if config.shuffled else dense_curves
+        robustness = interval_robustness(model, read, voc_cases[:5], config, reusable, progress, bar)
     return {
         "config": asdict(config) | {"thresholds": asdict(config.thresholds)},
         "episodes": len(cases), "voc_episodes": len(voc_cases), "methods": methods, "voc_rows": rows,
@@ -165,19 +182,27 @@ def judgment_table(judgments: list[dict[str, Any]]) -> dict[str, Any]:
     return {"overall": table(judgments), "by_task": {t: table(rows) for t, rows in sorted(by_task.items())}}
 
 
-def interval_robustness(model: HopModel, image_size: int | None, cases: list[EpisodeCase], config: EvalConfig,
-                        progress, bar) -> dict[str, Any]:  # fmt: skip
-    """The same trajectories at several strides: how far each curve strays from the finest one (mean |difference|)."""
+def interval_robustness(model: HopModel, read: dict[str, EpisodeFrames], cases: list[EpisodeCase],
+                        config: EvalConfig, dense_curves: dict[str, Curves], progress,
+                        bar) -> dict[str, Any] | None:  # fmt: skip
+    """The same trajectories at several strides: how far each curve strays from the finest one (mean |difference|).
+
+    `read` holds the cases' pictures at every stride; `dense_curves` (in time order) stand in for the dense stride.
+    """
     if not config.robustness_strides:
         return None
+    ids = [c.episode["episode_id"] for c in cases]
     per_stride: dict[int, list[Curves]] = {}
     for stride in config.robustness_strides:
-        frames = [evaluation_frames("dense", c.episode, c.keyframes, c.states, stride) for c in cases]
-        per_stride[stride] = _curves(model, image_size, cases, frames, config) if cases else []
+        if stride == config.stride and all(eid in dense_curves for eid in ids):
+            per_stride[stride] = [dense_curves[eid] for eid in ids]
+        else:
+            frames = [evaluation_frames("dense", c.episode, c.keyframes, c.states, stride) for c in cases]
+            looked_at = [read[eid].at(f) for eid, f in zip(ids, frames, strict=True)]
+            per_stride[stride] = _curves(model, looked_at, config) if cases else []
         progress.advance(bar)
     finest = min(config.robustness_strides)
-    episode_ids = [c.episode["episode_id"] for c in cases]
-    out: dict[str, Any] = {"strides": list(config.robustness_strides), "episodes": episode_ids, "divergence": {}}
+    out: dict[str, Any] = {"strides": list(config.robustness_strides), "episodes": ids, "divergence": {}}
     for method in ROBUSTNESS_METHODS:
         out["divergence"][method] = {}
         for stride, curves in per_stride.items():

@@ -34,6 +34,13 @@ class EpisodeFrames:
     init: Pictures  # s_init
     goal: Pictures | None  # s_goal; None: no goal (context-dropout models)
 
+    def at(self, frames: list[int]) -> EpisodeFrames:
+        """The same episode looked at `frames` only (in that order), from pictures already read."""
+        index = {f: i for i, f in enumerate(self.frames)}
+        rows = [index[f] for f in frames]
+        return EpisodeFrames(self.episode, list(frames), {v: p[rows] for v, p in self.pictures.items()}, self.init,
+                             self.goal)  # fmt: skip
+
 
 def picture_size(episode: dict[str, Any], image_size: int | None) -> tuple[int, int]:
     if image_size is not None:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -48,11 +47,9 @@ def _errors():
 def _write_json(results: dict[str, Any], path: Path | None) -> None:
     if path is None:
         return
-    from grm.atomic import write_atomic
+    from eval.report import write_metrics
 
-    metrics = {k: v for k, v in results.items() if k not in ("curves", "cases")}
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_atomic(path, lambda tmp: tmp.write_text(json.dumps(metrics, indent=2, default=str) + "\n"))
+    write_metrics(results, path)
     console.print(f"wrote {path}")
 
 

@@ -222,4 +222,4 @@ def load_model_for_eval(run: Path) -> tuple[HopModel, int | None]:
     from train.hop_model import load_hop_model
 
     model = load_hop_model(run)
-    return model, getattr(getattr(model, "config", None), "image_size", None)
+    return model, model.image_size

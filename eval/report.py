@@ -8,18 +8,15 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from eval.frame_choice import DENSITIES  # noqa: E402
-from eval.recording import write_episode_recording  # noqa: E402
-from grm.atomic import write_atomic  # noqa: E402
-from grm.console import progress_bar  # noqa: E402
-from grm.judgment import JUDGMENTS  # noqa: E402
-from grm.stages import publish_directory  # noqa: E402
+from eval.frame_choice import DENSITIES
+from eval.recording import write_episode_recording
+from grm.atomic import write_atomic
+from grm.console import progress_bar
+from grm.figures import plt, save_png
+from grm.judgment import JUDGMENTS
+from grm.stages import publish_directory
 
 BREAKDOWN_METHODS = ("fused+consistency", "distance-to-goal")
 CURVE_COLORS = {"incremental": "#8172b2", "forward": "#55a868", "backward": "#c44e52", "fused": "#4c72b0",
@@ -60,9 +57,10 @@ def _stem(episode_id: str) -> str:
     return episode_id.replace(":", "__")
 
 
-def _save(fig, path: Path) -> None:
-    write_atomic(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight"))
-    plt.close(fig)
+def write_metrics(results: dict[str, Any], path: Path) -> None:
+    """metrics.json: the results without the per-episode curves and cases (atomically)."""
+    metrics = {k: v for k, v in results.items() if k not in ("curves", "cases")}
+    write_atomic(path, lambda tmp: tmp.write_text(json.dumps(metrics, indent=2, default=str) + "\n"))
 
 
 def plot_episode(curves, episode: dict[str, Any], judged: str, path: Path) -> None:
@@ -81,7 +79,7 @@ def plot_episode(curves, episode: dict[str, Any], judged: str, path: Path) -> No
     bottom.set(xlabel="frame", ylabel="progress", ylim=(-0.05, 1.05))
     bottom.legend(fontsize=7, ncol=3)
     top.set_title(f"{episode['episode_id']}: {episode['task']} — outcome {episode['outcome']}, judged {judged}")
-    _save(fig, path)
+    save_png(fig, path)
 
 
 def plot_robustness(robustness: dict[str, Any], path: Path) -> None:
@@ -92,7 +90,7 @@ def plot_robustness(robustness: dict[str, Any], path: Path) -> None:
                     label=f"stride {stride}" if i == 0 else None)  # fmt: skip
     ax.set(xlabel="frame", ylabel="fused + consistency progress", title="The same trajectories at several strides")
     ax.legend(fontsize=8)
-    _save(fig, path)
+    save_png(fig, path)
 
 
 def plot_confusion(results: dict[str, Any], path: Path) -> None:
@@ -104,7 +102,7 @@ def plot_confusion(results: dict[str, Any], path: Path) -> None:
            xlabel="judged", ylabel="outcome", title="Completion judgment")  # fmt: skip
     for (i, j), v in np.ndenumerate(values):
         ax.text(j, i, str(v), ha="center", va="center")
-    _save(fig, path)
+    save_png(fig, path)
 
 
 def voc_breakdown(results: dict[str, Any], key: str, methods: tuple[str, ...]) -> str:
@@ -154,8 +152,7 @@ def _write_report_files(results: dict[str, Any], out: Path, plots: int, recordin
     if robustness:
         plot_robustness(robustness, out / "plots" / "interval_robustness.png")
         pictures.insert(0, "![interval robustness](plots/interval_robustness.png)")
-    metrics = {k: v for k, v in results.items() if k not in ("curves", "cases")}
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=str) + "\n")
+    write_metrics(results, out / "metrics.json")
     c = results["config"]
     goal = "no goal image" if c["no_goal"] else "goal = last frame"
     divergence = "; ".join(

@@ -53,12 +53,20 @@ class RewardStep:
     hops: np.ndarray  # (n, 3): incremental, forward, backward; NaN where the model gave no usable answer
 
 
+_ONE_GOAL = (dict, type(None))  # a goal picture set shared by every environment, or none
+
+
+def _per_env(value: Any, single: type | tuple[type, ...], n: int) -> list:
+    """One entry per environment: `value` repeated `n` times if it is a `single` (one for all), else as a list."""
+    return [value] * n if isinstance(value, single) else list(value)
+
+
 class GRMReward:
     """Dense reward for `n` environments at once from a HopModel (compact or VLM)."""
 
     def __init__(self, model: HopModel, config: RewardConfig = RewardConfig(), image_size: int | None = None):
         self.model, self.config = model, config
-        self.image_size = image_size or getattr(getattr(model, "config", None), "image_size", None)
+        self.image_size = image_size or model.image_size
         self.tasks: list[str] = []
         self.init: list[Pictures] = []
         self.goal: list[Pictures | None] = []
@@ -121,8 +129,7 @@ class GRMReward:
         goal (for models trained with context dropout).
         """
         n = len(observations)
-        tasks = [tasks] * n if isinstance(tasks, str) else list(tasks)
-        goals = [goals] * n if goals is None or isinstance(goals, dict) else list(goals)
+        tasks, goals = _per_env(tasks, str, n), _per_env(goals, _ONE_GOAL, n)
         if len(tasks) != n or len(goals) != n:
             raise ValueError(f"reset: {n} observations but {len(tasks)} tasks and {len(goals)} goals")
         if envs is None:
@@ -227,10 +234,9 @@ class GRMRewardVectorWrapper(gym.vector.VectorWrapper):
         restarted, stepped = np.flatnonzero(self._ended), np.flatnonzero(~self._ended)
         grm = np.zeros(self.num_envs)
         if restarted.size:
-            tasks = [self.tasks] * len(restarted) if isinstance(self.tasks, str) else [self.tasks[i] for i in restarted]
-            goals = self.goals if self.goals is None or isinstance(self.goals, dict) else [
-                self.goals[i] for i in restarted]  # fmt: skip
-            self.grm.reset([pictures[i] for i in restarted], tasks, goals, envs=restarted)
+            tasks, goals = _per_env(self.tasks, str, self.num_envs), _per_env(self.goals, _ONE_GOAL, self.num_envs)
+            self.grm.reset([pictures[i] for i in restarted], [tasks[i] for i in restarted],
+                           [goals[i] for i in restarted], envs=restarted)  # fmt: skip
         if stepped.size:
             grm[stepped] = self.grm.step([pictures[i] for i in stepped], envs=stepped).reward
         rewards = grm + (np.asarray(env_rewards, dtype=float) if self.mode == "augment" else 0.0)

@@ -6,12 +6,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from grm.atomic import write_atomic  # noqa: E402
+from grm.atomic import write_atomic
+from grm.figures import plt, save_png
 
 REWARD_COLORS = {"sparse": "#999999", "naive": "#c44e52", "naive+gold": "#dd8452", "shaped": "#4c72b0"}
 
@@ -30,8 +26,7 @@ def plot_trap(results: dict[str, Any], path: Path) -> None:
     right.set(xlabel="Q-learning episodes", ylabel="greedy policy reaches the goal (share of seeds)",
               ylim=(-0.03, 1.03), title=f"Learning ({c['seeds']} seeds, gamma {c['gamma']})")  # fmt: skip
     right.legend(fontsize=8)
-    write_atomic(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight"))
-    plt.close(fig)
+    save_png(fig, path)
 
 
 def trap_markdown(results: dict[str, Any]) -> str:

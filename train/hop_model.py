@@ -18,6 +18,7 @@ MODEL_FILE = "grm_model.json"  # {"kind": ...}: which class reads the folder
 class HopModel(ABC):
     kind: str
     prediction_batch_size: int = 64  # samples per model call when the caller does not say
+    image_size: int | None = None  # the square size pictures are resized to; None: the model's processor decides
 
     @abstractmethod
     def collate(self, samples: list[PairSample]) -> Any:

@@ -5,18 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from grm.atomic import write_atomic  # noqa: E402
-
-
-def _save(fig, path: Path) -> None:
-    write_atomic(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight"))
-    plt.close(fig)
+from grm.figures import plt, save_png
 
 
 def _bin_edges(n: int) -> np.ndarray:
@@ -32,7 +23,7 @@ def hop_histogram(stats: dict[str, Any], path: Path) -> None:
         ax.step(edges, [*counts, counts[-1]], where="post", label=source)
     ax.set(xlabel="hop label H", ylabel="pairs", title="Hop labels per stratum (zero-hop anchors excluded)")
     ax.legend(fontsize=8)
-    _save(fig, path)
+    save_png(fig, path)
 
 
 def gap_histogram(stats: dict[str, Any], path: Path) -> None:
@@ -40,7 +31,7 @@ def gap_histogram(stats: dict[str, Any], path: Path) -> None:
     fig, ax = plt.subplots(figsize=(8, 3))
     ax.bar(range(len(counts)), counts, color="#55a868")
     ax.set(xlabel="gap |q - p| in sampled states", ylabel="pairs", title="Temporal gaps")
-    _save(fig, path)
+    save_png(fig, path)
 
 
 def grid_heatmap(grid: list[list[int]], title: str, path: Path, cmap: str) -> None:
@@ -50,4 +41,4 @@ def grid_heatmap(grid: list[list[int]], title: str, path: Path, cmap: str) -> No
     image = ax.imshow(values.T, aspect="auto", origin="lower", cmap=cmap, extent=(-1, 1, -0.5, n_gap - 0.5))
     ax.set(xlabel="hop label H", ylabel="gap bin", title=title, yticks=range(n_gap))
     fig.colorbar(image, ax=ax, label="pairs")
-    _save(fig, path)
+    save_png(fig, path)

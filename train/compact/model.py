@@ -106,6 +106,10 @@ class CompactGRM(nn.Module, HopModel):
         self.register_buffer("mean", torch.tensor([0.485, 0.456, 0.406]).view(1, 3, 1, 1), persistent=False)
         self.register_buffer("std", torch.tensor([0.229, 0.224, 0.225]).view(1, 3, 1, 1), persistent=False)
 
+    @property
+    def image_size(self) -> int:
+        return self.config.image_size
+
     def collate(self, samples: list[PairSample]) -> CompactBatch:
         """Pictures shared by several samples (the same array object: s_init, s_goal and frames of an episode
         evaluated from every perspective) are stored and encoded once per batch; hidden ones not at all."""

@@ -1,8 +1,13 @@
-"""A corpus is a directory of validated Parquet tables plus `manifest.json`."""
+"""A corpus is a directory of validated Parquet tables plus `manifest.json`.
+
+Stages build corpora on the local disk; training also reads one in place at an
+fsspec URL (a shared filesystem or an object store) through `open_corpus`.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -12,8 +17,19 @@ from grm.contracts.table import ContractError, TableContract
 from grm.fingerprint import fingerprint_file
 from grm.manifest import Manifest
 
+if TYPE_CHECKING:
+    from fsspec import AbstractFileSystem
+
+
+class MissingFilesystemError(ImportError):
+    """A corpus URL whose fsspec filesystem package is not installed."""
+
 
 class Corpus:
+    """A corpus on the local disk: stages read and write it."""
+
+    filesystem: AbstractFileSystem | None = None  # None: pyarrow opens local paths itself
+
     def __init__(self, root: Path | str):
         self.root = Path(root)
 
@@ -24,8 +40,12 @@ class Corpus:
     def manifest(self) -> Manifest:
         return Manifest.load(self.root / "manifest.json")
 
+    def location(self, relative: str) -> Path:
+        """Where a file of the corpus lies, as `read_parquet` and `parquet_file` take it."""
+        return self.root / relative
+
     def path(self, contract: TableContract) -> Path:
-        return self.root / contract.filename
+        return self.location(contract.filename)
 
     def has(self, contract: TableContract) -> bool:
         return self.path(contract).exists()
@@ -36,10 +56,10 @@ class Corpus:
 
     def read(self, contract: TableContract) -> pa.Table:
         path = self.path(contract)
-        if not path.exists():
-            raise FileNotFoundError(f"{self.root} has no {contract.filename}: run the stage that builds it first")
+        if not self.has(contract):
+            raise _not_built(self, contract.filename)
         try:
-            table = pq.read_table(path)
+            table = self.read_parquet(path)
         except (OSError, pa.ArrowException) as exc:
             raise ContractError(f"{path}: unreadable Parquet ({exc})") from exc
         return contract.validate(table, str(path))
@@ -48,19 +68,27 @@ class Corpus:
         """The shards of a sharded table (a directory of part-NNNNN.parquet files), in order."""
         directory = self.root / contract.filename
         if not directory.is_dir():
-            raise FileNotFoundError(f"{self.root} has no {contract.filename}/: run the stage that builds it first")
+            raise _not_built(self, f"{contract.filename}/")
         return sorted(directory.glob("part-*.parquet"))
 
     def read_shards(self, contract: TableContract, columns: list[str] | None = None) -> pa.Table:
         """All shards of a sharded table; every row is validated when all columns are read."""
         tables = []
         for path in self.shard_paths(contract):
-            if not pq.read_schema(path).equals(contract.schema, check_metadata=False):
+            if not pq.read_schema(path, filesystem=self.filesystem).equals(contract.schema, check_metadata=False):
                 raise ContractError(f"{path}: schema differs from the {contract.filename} contract")
-            table = pq.read_table(path, columns=columns)
+            table = self.read_parquet(path, columns)
             tables.append(contract.validate(table, str(path)) if columns is None else table)
         empty = contract.schema.empty_table()
         return pa.concat_tables(tables) if tables else (empty if columns is None else empty.select(columns))
+
+    def read_parquet(self, path: Path | str, columns: list[str] | None = None) -> pa.Table:
+        """A Parquet file of the corpus (a path from `path`, `location` or `shard_paths`)."""
+        return pq.read_table(path, columns=columns, filesystem=self.filesystem)
+
+    def parquet_file(self, relative: str) -> pq.ParquetFile:
+        """A Parquet file of the corpus opened for reading row groups."""
+        return pq.ParquetFile(self.location(relative), filesystem=self.filesystem)
 
     def write(self, contract: TableContract, table: pa.Table) -> str:
         """Validate and atomically write a table; return the sha256 of the written file."""
@@ -68,3 +96,49 @@ class Corpus:
         table = contract.conform(table, str(path))
         write_parquet_atomic(table, path)
         return fingerprint_file(path)
+
+
+class RemoteCorpus(Corpus):
+    """A corpus read in place at an fsspec URL (s3://, gs://, memory://, file://...); only stages write corpora."""
+
+    def __init__(self, url: str):
+        self.root = url.rstrip("/")
+        self.filesystem, self._base = _filesystem(self.root)
+
+    @property
+    def manifest(self) -> Manifest:
+        path = self.location("manifest.json")
+        data = self.filesystem.cat_file(path) if self.filesystem.exists(path) else None
+        return Manifest.parse(f"{self.root}/manifest.json", data)
+
+    def location(self, relative: str) -> str:
+        return f"{self._base}/{relative}"
+
+    def has(self, contract: TableContract) -> bool:
+        return self.filesystem.exists(self.path(contract))
+
+    def shard_paths(self, contract: TableContract) -> list[str]:
+        directory = self.path(contract)
+        if not self.filesystem.isdir(directory):
+            raise _not_built(self, f"{contract.filename}/")
+        return sorted(self.filesystem.glob(f"{directory}/part-*.parquet"))
+
+
+def open_corpus(location: Path | str) -> Corpus:
+    """The corpus at a local path (made absolute) or at an fsspec URL, for reading."""
+    return RemoteCorpus(str(location)) if "://" in str(location) else Corpus(Path(location).resolve())
+
+
+def _filesystem(url: str) -> tuple[AbstractFileSystem, str]:
+    from fsspec.core import url_to_fs
+
+    try:
+        return url_to_fs(url)
+    except ImportError as exc:
+        missing = getattr(exc.__cause__, "name", None) or exc.name  # the module that failed to import
+        advice = f"the {missing} package: pip install {missing}" if missing else f"its filesystem package ({exc})"
+        raise MissingFilesystemError(f"reading {url} needs {advice}") from exc
+
+
+def _not_built(corpus: Corpus, name: str) -> FileNotFoundError:
+    return FileNotFoundError(f"{corpus.root} has no {name}: run the stage that builds it first")

@@ -47,7 +47,7 @@ class FrameStore:
 
     def _shard(self, shard: str) -> pq.ParquetFile:
         if shard not in self._files:
-            self._files[shard] = pq.ParquetFile(self.corpus.root / shard)
+            self._files[shard] = self.corpus.parquet_file(shard)
         return self._files[shard]
 
     def episode(self, episode_id: str) -> dict[tuple[str, int], bytes]:

@@ -32,15 +32,20 @@ class StageRecord:
 
 @dataclass
 class Manifest:
-    path: Path
+    path: Path | str  # a URL for a corpus read through fsspec (never recorded into)
     stages: dict[str, StageRecord] = field(default_factory=dict)
 
     @classmethod
     def load(cls, path: Path) -> Manifest:
-        if not path.exists():
+        return cls.parse(path, path.read_bytes() if path.exists() else None)
+
+    @classmethod
+    def parse(cls, path: Path | str, data: bytes | None) -> Manifest:
+        """The manifest at `path` from its bytes (None: there is none yet)."""
+        if data is None:
             return cls(path)
         try:
-            raw = json.loads(path.read_text())
+            raw = json.loads(data)
             if raw.get("format") != MANIFEST_FORMAT:
                 raise ValueError(f"unsupported manifest format {raw.get('format')!r}")
             stages = {name: StageRecord(**record) for name, record in raw["stages"].items()}

@@ -10,7 +10,8 @@ import typer
 from grm.console import console, print_error
 
 train_app = typer.Typer(help="Train a General Reward Model on a corpus's pairs and frames (a run directory per run).")
-CorpusOpt = Annotated[Path, typer.Option("--corpus", "-c", help="Corpus with pairs/ and frames/.")]
+# a str: typer's Path would turn s3://bucket into s3:/bucket
+CorpusOpt = Annotated[str, typer.Option("--corpus", "-c", help="Corpus (pairs/, frames/): a folder or an fsspec URL.")]
 RunOpt = Annotated[Path, typer.Option(help="Run directory (created; --resume continues it).")]
 StepsOpt = Annotated[int, typer.Option(min=1, help="Optimizer steps.")]
 BatchOpt = Annotated[int, typer.Option(min=1, help="Pairs per step (per process; times --grad-accum).")]
@@ -25,10 +26,11 @@ CheckpointOpt = Annotated[int, typer.Option(min=0, help="Checkpoint every N step
 
 def _errors():
     from grm.contracts import ContractError
+    from grm.corpus import MissingFilesystemError
     from grm.stages import StaleInputError
     from train.run_dir import RunError
 
-    return (ContractError, FileNotFoundError, RunError, StaleInputError, ValueError)
+    return (ContractError, FileNotFoundError, MissingFilesystemError, RunError, StaleInputError, ValueError)
 
 
 @train_app.command()

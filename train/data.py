@@ -3,6 +3,7 @@
 Nothing loads the corpus into memory: each worker reads its share of the pair
 shards one at a time, keeps a shuffle buffer of rows, and fetches an episode's
 frames with one row-group read (kept for the next pairs of the same episode).
+The corpus is a local folder or an fsspec URL (`s3://bucket/corpus`), read in place.
 The order depends on the seed, the epoch and the number of workers only, so a
 resumed run skips exactly what it had consumed.
 """
@@ -16,12 +17,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pyarrow.compute as pc
-import pyarrow.parquet as pq
 import torch
 from torch.utils.data import DataLoader, IterableDataset, get_worker_info
 
 from grm.contracts import PAIRS
-from grm.corpus import Corpus
+from grm.corpus import Corpus, open_corpus
 from grm.frame_store import FrameStore, decode_jpeg
 from grm.pair_images import PairImages
 from grm.stages import upstream_fingerprints
@@ -61,7 +61,7 @@ class PairStream(IterableDataset):
 
     def __init__(
         self,
-        root: Path,
+        root: Path | str,
         split: str,
         image_size: int | None,
         seed: int = 0,
@@ -70,12 +70,11 @@ class PairStream(IterableDataset):
         skip: Callable[[int, int], int] = lambda worker, workers: 0,
         process: tuple[int, int] = (0, 1),
     ):
-        self.root, self.split, self.image_size = Path(root), split, image_size
+        self.root, self.split, self.image_size = root, split, image_size  # root: a local path or an fsspec URL
         self.seed, self.shuffle_buffer, self.epochs, self.skip = seed, shuffle_buffer, epochs, skip
         self.process = process  # (index, count) of the training processes: each reads its own shards
 
-    def _rows(self, worker: int, workers: int) -> Iterator[dict]:
-        corpus = Corpus(self.root)
+    def _rows(self, corpus: Corpus, worker: int, workers: int) -> Iterator[dict]:
         shards = corpus.shard_paths(PAIRS)
         epoch = 0
         while self.epochs is None or epoch < self.epochs:
@@ -84,7 +83,7 @@ class PairStream(IterableDataset):
             buffer: list[dict] = []
             seen = 0
             for index in list(order)[worker::workers]:
-                table = pq.read_table(shards[index], columns=PAIR_COLUMNS)
+                table = corpus.read_parquet(shards[index], PAIR_COLUMNS)
                 table = table.filter(pc.equal(table.column("split"), self.split))
                 seen += len(table)
                 for row in table.to_pylist():
@@ -103,9 +102,10 @@ class PairStream(IterableDataset):
     def __iter__(self) -> Iterator[PairSample]:
         info = get_worker_info()
         worker, workers = (info.id, info.num_workers) if info else (0, 1)
-        images = PairImages(FrameStore(Corpus(self.root)))
+        corpus = open_corpus(self.root)  # in each worker: fsspec clients do not survive a fork
+        images = PairImages(FrameStore(corpus))
         rank, ranks = self.process
-        rows = self._rows(rank * workers + worker, ranks * workers)
+        rows = self._rows(corpus, rank * workers + worker, ranks * workers)
         for _ in range(self.skip(worker, workers)):  # resuming: rows are cheap, pictures are not
             next(rows, None)
         for row in rows:
@@ -113,7 +113,7 @@ class PairStream(IterableDataset):
 
 
 def make_loader(
-    root: Path,
+    root: Path | str,
     split: str,
     batch_size: int,
     collate: Callable,

@@ -49,7 +49,7 @@ class TrainArgs:
         }
 
 
-def evaluate_mse(model: HopModel, root: Path, image_size: int | None, batch_size: int) -> tuple[float, int]:
+def evaluate_mse(model: HopModel, root: Path | str, image_size: int | None, batch_size: int) -> tuple[float, int]:
     """(mean squared hop error on the val split, pairs); NaN answers count as the worst error (4)."""
     loader = make_loader(root, "val", batch_size, model.collate_for_prediction, image_size, train=False)
     errors = []
@@ -69,7 +69,7 @@ def batch_targets(batch: Any) -> list[float]:
 def train(
     model: HopModel,
     param_groups: list[dict],
-    root: Path,
+    root: Path | str,  # the corpus: a local path or an fsspec URL
     run: Path,
     args: TrainArgs,
     image_size: int | None,

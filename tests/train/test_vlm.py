@@ -112,7 +112,23 @@ def test_a_vlm_run_from_the_command_line_loads_back_and_predicts(checkpoint, tmp
     assert isinstance(model, VlmGRM) and np.all(np.abs(model.predict(samples(2))) <= 1)
 
 
-@pytest.mark.parametrize(("name", "kind"), [("fsdp.yaml", "FSDP"), ("deepspeed_zero3.yaml", "DEEPSPEED")])
-def test_shipped_accelerate_configs_parse(name, kind):
+@pytest.mark.parametrize(
+    ("name", "kind", "machines"),
+    [("fsdp.yaml", "FSDP", 1), ("deepspeed_zero3.yaml", "DEEPSPEED", 1),
+     ("fsdp_multinode.yaml", "FSDP", 2), ("deepspeed_zero3_multinode.yaml", "DEEPSPEED", 2)],
+)  # fmt: skip
+def test_shipped_accelerate_configs_parse(name, kind, machines):
     config = load_config_from_file(str(ROOT / "train" / "configs" / name))
-    assert config.distributed_type.value == kind and config.mixed_precision == "bf16" and config.num_processes == 8
+    assert config.distributed_type.value == kind and config.mixed_precision == "bf16"
+    assert config.num_machines == machines and config.num_processes == 8 * machines  # 8 GPUs a machine, all counted
+    if machines > 1:  # each node passes its own --machine_rank; all meet at the rank-0 node
+        assert config.machine_rank == 0 and config.main_process_ip and config.rdzv_backend == "static"
+    if kind == "FSDP":
+        layers = config.fsdp_config["fsdp_transformer_layer_cls_to_wrap"].split(",")
+        assert layers == ["Qwen2_5_VLDecoderLayer", "Qwen2_5_VLVisionBlock"]
+        assert config.fsdp_config["fsdp_sharding_strategy"] == ("HYBRID_SHARD" if machines > 1 else "FULL_SHARD")
+        assert config.fsdp_config["fsdp_state_dict_type"] == "FULL_STATE_DICT"  # the loop gathers before saving
+    else:
+        assert config.deepspeed_config["zero_stage"] == 3 and config.deepspeed_config["zero3_save_16bit_model"]
+        launcher = config.deepspeed_config.get("deepspeed_multinode_launcher")
+        assert launcher == ("standard" if machines > 1 else None)  # standard: torchrun on each node, no ssh

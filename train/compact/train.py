@@ -7,20 +7,22 @@ from pathlib import Path
 
 from accelerate.utils import set_seed
 
-from grm.corpus import Corpus
+from grm.corpus import open_corpus
 from train.compact.model import CompactConfig, CompactGRM
 from train.data import corpus_fingerprint
 from train.loop import TrainArgs, train
 from train.run_dir import open_run
 
 
-def train_compact(corpus: Path, run: Path, config: CompactConfig, args: TrainArgs, lr: float, resume: bool) -> dict:
-    root = Path(corpus).resolve()
+def train_compact(
+    corpus_location: Path | str, run: Path, config: CompactConfig, args: TrainArgs, lr: float, resume: bool
+) -> dict:
+    corpus = open_corpus(corpus_location)
     identity = {
-        "kind": "compact", "corpus": str(root), "corpus_fingerprint": corpus_fingerprint(Corpus(root)),
+        "kind": "compact", "corpus": str(corpus.root), "corpus_fingerprint": corpus_fingerprint(corpus),
         "model": asdict(config), "train": args.identity(), "lr": lr, "parent": None,
     }  # fmt: skip
     run = open_run(run, identity, resume)
     set_seed(args.seed)  # the initial weights belong to the run too
     model = CompactGRM(config)
-    return train(model, [{"params": model.parameters(), "lr": lr}], root, run, args, config.image_size, resume)
+    return train(model, [{"params": model.parameters(), "lr": lr}], corpus.root, run, args, config.image_size, resume)

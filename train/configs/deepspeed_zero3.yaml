@@ -1,6 +1,6 @@
 # accelerate launch --config_file train/configs/deepspeed_zero3.yaml -m grm.cli train vlm --corpus C --run R --model M --no-lora --bf16
-# One node with 8 GPUs; for several nodes set num_machines, machine_rank (per node), main_process_ip/port
-# and a hostfile (deepspeed_hostfile) or your scheduler's launcher. Needs `pip install deepspeed`.
+# One node with 8 GPUs; for several nodes see deepspeed_zero3_multinode.yaml and docs/training.md.
+# Needs `pip install deepspeed`.
 compute_environment: LOCAL_MACHINE
 distributed_type: DEEPSPEED
 mixed_precision: bf16

@@ -1,5 +1,5 @@
 # accelerate launch --config_file train/configs/fsdp.yaml -m grm.cli train vlm --corpus C --run R --model M --no-lora --bf16
-# One node with 8 GPUs; for several nodes set num_machines, machine_rank (per node), main_process_ip/port.
+# One node with 8 GPUs; for several nodes see fsdp_multinode.yaml and docs/training.md.
 compute_environment: LOCAL_MACHINE
 distributed_type: FSDP
 mixed_precision: bf16

@@ -8,7 +8,7 @@ from pathlib import Path
 import torch
 from accelerate.utils import set_seed
 
-from grm.corpus import Corpus
+from grm.corpus import open_corpus
 from train.data import corpus_fingerprint
 from train.loop import TrainArgs, train
 from train.run_dir import open_run
@@ -55,13 +55,13 @@ def prepare_model(options: VlmTrainOptions) -> VlmGRM:
     return grm
 
 
-def train_vlm(corpus: Path, run: Path, options: VlmTrainOptions, args: TrainArgs, resume: bool) -> dict:
-    root = Path(corpus).resolve()
+def train_vlm(corpus_location: Path | str, run: Path, options: VlmTrainOptions, args: TrainArgs, resume: bool) -> dict:
+    corpus = open_corpus(corpus_location)
     identity = {
-        "kind": "vlm", "corpus": str(root), "corpus_fingerprint": corpus_fingerprint(Corpus(root)),
+        "kind": "vlm", "corpus": str(corpus.root), "corpus_fingerprint": corpus_fingerprint(corpus),
         "model": asdict(options), "train": args.identity(), "parent": None,
     }  # fmt: skip
     run = open_run(run, identity, resume)
     set_seed(args.seed)  # LoRA adapters start from random weights
     grm = prepare_model(options)
-    return train(grm, parameter_groups(grm, options), root, run, args, None, resume)
+    return train(grm, parameter_groups(grm, options), corpus.root, run, args, None, resume)

@@ -13,7 +13,7 @@ import typer
 from rich.table import Table
 
 from grm.annotations import AnnotationError, AnnotationStore
-from grm.console import console, print_error
+from grm.console import console, exit_on
 from grm.contracts import ContractError
 from grm.corpus import Corpus
 from grm.stages import StaleInputError
@@ -32,19 +32,14 @@ ERRORS = (AnnotationError, ContractError, FileNotFoundError, StaleInputError, Va
 @contextmanager
 def opened(corpus: Path) -> Iterator[tuple[Corpus, AnnotationStore]]:
     """The corpus and its store; any expected error ends the command with its message."""
-    try:
+    with exit_on(*ERRORS):
         target = Corpus(corpus)
         if not target.root.is_dir():
             raise FileNotFoundError(f"no corpus at {target.root}")
         store = AnnotationStore.of_corpus(target.root)
-    except ERRORS as exc:
-        print_error(exc)
-        raise typer.Exit(2) from exc
     try:
-        yield target, store
-    except ERRORS as exc:
-        print_error(exc)
-        raise typer.Exit(2) from exc
+        with exit_on(*ERRORS):
+            yield target, store
     finally:
         store.close()
 

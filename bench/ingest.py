@@ -63,7 +63,7 @@ def main() -> None:
 
     def ingest_fixture() -> list[dict]:
         with tempfile.TemporaryDirectory() as tmp:
-            ingest(Corpus(tmp), catalog.sources, IngestOptions(workers=1))
+            ingest(Corpus(tmp), catalog.sources, IngestOptions())
             return Corpus(tmp).read(EPISODES).to_pylist()
 
     ingest_seconds, rows = best_time(ingest_fixture, args.repeats)

@@ -24,6 +24,7 @@ from rich.table import Table
 
 from grm.contracts import EPISODES, FRAMES, STATES
 from grm.corpus import Corpus
+from grm.executor import LocalExecutor
 from grm.frame_store import encode_jpeg, target_size
 from pipeline.frame_store import build_frames, referenced_frames
 from pipeline.ingest.catalog import load_catalog
@@ -64,7 +65,7 @@ def bench_pairs(n: int, console: Console) -> None:
             build_keyframes(copy)
             build_states(copy)
             start = time.perf_counter()
-            build_pairs(copy, CONFIG, workers=workers)
+            build_pairs(copy, CONFIG, LocalExecutor(workers))
             timings[workers] = time.perf_counter() - start
     table = Table("run", "pairs", "seconds", "pairs/s", "ratio", title=f"`grm pairs` on {n:,} synthetic episodes")
     table.add_row("pair function alone (1 process)", f"{pure:,}", f"{pure_s:.1f}", f"{pure / pure_s:,.0f}", "1.00")
@@ -101,7 +102,7 @@ def bench_frames(console: Console) -> None:
         episodes = {e["episode_id"]: e for e in corpus.read(EPISODES).to_pylist()}
         wanted = referenced_frames(corpus)
         start = time.perf_counter()
-        build_frames(corpus, size="256", quality=90, workers=1)
+        build_frames(corpus, size="256", quality=90)
         stage_s = time.perf_counter() - start
         stored = sum(1 for _ in corpus.read_shards(FRAMES, ["frame"]).column("frame"))
         start = time.perf_counter()

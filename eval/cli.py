@@ -8,7 +8,7 @@ from typing import Annotated, Any
 import typer
 from rich.table import Table
 
-from grm.console import console, print_error
+from grm.console import console, exit_on
 
 eval_app = typer.Typer(help="Evaluate a trained GRM on held-out episodes (VOC, completion judgment, reports).")
 CorpusOpt = Annotated[Path, typer.Option("--corpus", "-c", help="Corpus with episodes, keyframes (and states).")]
@@ -91,13 +91,10 @@ def voc(
     seed: SeedOpt = 0, json_out: JsonOpt = None,
 ) -> None:  # fmt: skip
     """VOC of every perspective (and the baselines) on the split's successful episodes, per density."""
-    try:
+    with exit_on(*_errors()):
         results = _evaluate(corpus, run, split=split, stride=stride, alpha=alpha, eps=eps, no_goal=no_goal,
                             shuffled=shuffled, densities=densities, max_episodes=max_episodes, batch_size=batch_size,
                             seed=seed, robustness_strides=())  # fmt: skip
-    except _errors() as exc:
-        print_error(exc)
-        raise typer.Exit(2) from exc
     console.print(_voc_console_table(results))
     _write_json(results, json_out)
 
@@ -114,14 +111,11 @@ def judge(
     """SE / PSE / FE from the dense fused + consistency progress, against each episode's outcome label."""
     from grm.judgment import JudgmentThresholds
 
-    try:
+    with exit_on(*_errors()):
         thresholds = JudgmentThresholds(final=final, last_third=last_third, partial=partial)
         results = _evaluate(corpus, run, split=split, stride=stride, alpha=alpha, no_goal=no_goal,
                             max_episodes=max_episodes, batch_size=batch_size, thresholds=thresholds,
                             densities="dense", robustness_strides=())  # fmt: skip
-    except _errors() as exc:
-        print_error(exc)
-        raise typer.Exit(2) from exc
     console.print(_judgment_console_table(results))
     _write_json(results, json_out)
 
@@ -141,15 +135,12 @@ def report(
     """Everything: metrics.json, report.md (VOC and judgment tables), PNG plots, a Rerun recording per episode."""
     from eval.report import write_report
 
-    try:
+    with exit_on(*_errors()):
         robustness = tuple(int(s) for s in strides.split(",") if s.strip())
         results = _evaluate(corpus, run, split=split, stride=stride, alpha=alpha, eps=eps, no_goal=no_goal,
                             shuffled=shuffled, max_episodes=max_episodes, robustness_strides=robustness,
                             batch_size=batch_size, seed=seed)  # fmt: skip
         write_report(results, out, plots=plots, recordings=recordings)
-    except _errors() as exc:
-        print_error(exc)
-        raise typer.Exit(2) from exc
     console.print(_voc_console_table(results))
     console.print(_judgment_console_table(results))
     console.print(f"report: {out / 'report.md'}")
@@ -167,11 +158,8 @@ def trap(
     from eval.semantic_trap import TrapConfig, run_semantic_trap
     from eval.trap_report import write_trap_report
 
-    try:
+    with exit_on(ValueError):
         results = run_semantic_trap(TrapConfig(gamma=gamma, seeds=seeds, episodes=episodes), seed)
-    except ValueError as exc:
-        print_error(exc)
-        raise typer.Exit(2) from exc
     write_trap_report(results, out)
     for kind, entry in results["rewards"].items():
         learned, optimal = entry["learned"], entry["optimal"]["reaches_goal"]

@@ -1,9 +1,12 @@
-"""One look for long-running work: rich progress bars on stderr."""
+"""One look for the command line: rich progress bars and error lines on stderr, bad input exits with 2."""
 
 from __future__ import annotations
 
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 
+import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
@@ -28,3 +31,13 @@ def progress_bar() -> Progress:
 def print_error(message: object) -> None:
     """An error line, never wrapped: paths and commands in it stay copy-pasteable."""
     console.print(f"[bold red]error:[/] {message}", soft_wrap=True, highlight=False)
+
+
+@contextmanager
+def exit_on(*errors: type[BaseException]) -> Iterator[None]:
+    """In a command: any of `errors` becomes an error line and exit status 2 (the input was bad)."""
+    try:
+        yield
+    except errors as exc:
+        print_error(exc)
+        raise typer.Exit(2) from exc

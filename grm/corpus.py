@@ -6,6 +6,7 @@ fsspec URL (a shared filesystem or an object store) through `open_corpus`.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -71,14 +72,17 @@ class Corpus:
             raise _not_built(self, f"{contract.filename}/")
         return sorted(directory.glob("part-*.parquet"))
 
-    def read_shards(self, contract: TableContract, columns: list[str] | None = None) -> pa.Table:
-        """All shards of a sharded table; every row is validated when all columns are read."""
-        tables = []
+    def iter_shards(self, contract: TableContract, columns: list[str] | None = None) -> Iterator[pa.Table]:
+        """The shards of a sharded table, one at a time; every row is validated when all columns are read."""
         for path in self.shard_paths(contract):
             if not pq.read_schema(path, filesystem=self.filesystem).equals(contract.schema, check_metadata=False):
                 raise ContractError(f"{path}: schema differs from the {contract.filename} contract")
             table = self.read_parquet(path, columns)
-            tables.append(contract.validate(table, str(path)) if columns is None else table)
+            yield contract.validate(table, str(path)) if columns is None else table
+
+    def read_shards(self, contract: TableContract, columns: list[str] | None = None) -> pa.Table:
+        """All shards of a sharded table; every row is validated when all columns are read."""
+        tables = list(self.iter_shards(contract, columns))
         empty = contract.schema.empty_table()
         return pa.concat_tables(tables) if tables else (empty if columns is None else empty.select(columns))
 

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from grm.console import console, print_error
+from grm.console import console, exit_on
 from grm.contracts import EPISODES, ContractError
 from grm.corpus import Corpus
 from pipeline import reports_cli, stages_cli
@@ -22,11 +22,8 @@ def summary(
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON instead of tables.")] = False,
 ) -> None:
     """Show what a corpus holds: episodes, frames and hours per source, splits, outcomes, tasks, quarantine."""
-    try:
+    with exit_on(FileNotFoundError, ContractError):
         table = Corpus(corpus).read(EPISODES)
-    except (FileNotFoundError, ContractError) as exc:
-        print_error(exc)
-        raise typer.Exit(2) from exc
     result = summarize(table)
     stages = stage_summary(Corpus(corpus))
     if as_json:

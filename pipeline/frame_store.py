@@ -18,7 +18,7 @@ import pyarrow.compute as pc
 from grm.console import progress_bar
 from grm.contracts import EPISODES, FRAME_INDEX, FRAMES, PAIRS
 from grm.corpus import Corpus
-from grm.executor import LocalExecutor
+from grm.executor import Executor, LocalExecutor
 from grm.fingerprint import fingerprint_file
 from grm.frame_store import check_size, encode_jpeg, target_size
 from grm.frames import FrameReader, FrameReadError, probe_video
@@ -69,16 +69,22 @@ def frames_shard(work: list[tuple[dict, list[int]]], size: str, quality: int) ->
 
 
 def referenced_frames(corpus: Corpus) -> dict[str, list[int]]:
-    """Per episode, the sorted frames any pair shows of it (its own BEFORE/AFTER, its s_0/s_M as a reference)."""
-    pairs = corpus.read_shards(
-        PAIRS, ["episode_id", "before_frame", "after_frame", "reference_episode_id", "init_frame", "goal_frame"]
-    )
+    """Per episode, the sorted frames any pair shows of it (its own BEFORE/AFTER, its s_0/s_M as a reference).
+
+    Read one shard at a time and reduced to distinct (episode, frame) in Arrow:
+    memory grows with the corpus's states, not with its pairs.
+    """
+    shown = [("episode_id", "before_frame"), ("episode_id", "after_frame"),
+             ("reference_episode_id", "init_frame"), ("reference_episode_id", "goal_frame")]  # fmt: skip
     wanted: dict[str, set[int]] = defaultdict(set)
-    for own, before, after, ref, init, goal in zip(
-        *(pairs.column(c).to_pylist() for c in pairs.column_names), strict=True
-    ):
-        wanted[own].update((before, after))
-        wanted[ref].update((init, goal))
+    for shard in corpus.iter_shards(PAIRS, sorted({c for pair in shown for c in pair})):
+        seen = (
+            pa.concat_tables(pa.table({"episode_id": shard.column(e), "frame": shard.column(f)}) for e, f in shown)
+            .group_by(["episode_id", "frame"])
+            .aggregate([])
+        )
+        for eid, frame in zip(seen.column("episode_id").to_pylist(), seen.column("frame").to_pylist(), strict=True):
+            wanted[eid].add(frame)
     return {eid: sorted(frames) for eid, frames in sorted(wanted.items())}
 
 
@@ -93,7 +99,7 @@ def _batches(work: list[tuple[dict, list[int]]]) -> list[list[tuple[dict, list[i
     return [*batches, current] if current else batches
 
 
-def build_frames(corpus: Corpus, size: str = "256", quality: int = 90, workers: int = 1) -> bool:
+def build_frames(corpus: Corpus, size: str = "256", quality: int = 90, executor: Executor | None = None) -> bool:
     """Write `frames/` and `frame_index.parquet`; False when they were already current."""
     check_size(size)
     if not 1 <= quality <= 100:
@@ -109,8 +115,8 @@ def build_frames(corpus: Corpus, size: str = "256", quality: int = 90, workers: 
     with progress_bar() as progress:
         bar = progress.add_task("frames", total=len(work))
         parts = run_tasks(
-            frames_shard, tasks, folder, LocalExecutor(workers), ("frames", "index"),
-            lambda n: progress.advance(bar, n), row_groups_by={"frames": "episode_id"},
+            frames_shard, tasks, folder, executor or LocalExecutor(), ("frames", "index"),
+            lambda n: progress.advance(bar, n), row_groups_by={"frames": "episode_id"}, collect=("index",),
         )  # fmt: skip
     shards = folder / "publish"
     shutil.rmtree(shards, ignore_errors=True)

@@ -7,9 +7,9 @@ from typing import Annotated
 
 import typer
 
-from grm.console import console
+from grm.console import console, exit_on
 from grm.corpus import Corpus
-from pipeline.stages_cli import STAGE_ERRORS, CorpusOpt, fail
+from pipeline.stages_cli import STAGE_ERRORS, CorpusOpt
 
 export_app = typer.Typer(help="Export pairs with their images for other trainers.")
 OutOpt = Annotated[Path, typer.Option(help="Folder to write (empty, or an earlier export of the same kind).")]
@@ -22,10 +22,8 @@ def stats(
     """Report on the pairs: hop and gap histograms, hop x gap map, shortfalls, counts, episodes left out."""
     from pipeline.stats.report import write_stats
 
-    try:
+    with exit_on(*STAGE_ERRORS):
         folder = write_stats(Corpus(corpus), out)
-    except STAGE_ERRORS as exc:
-        fail(exc)
     console.print(f"stats: {folder / 'stats.md'} (+ stats.json and PNG plots)")
 
 
@@ -34,10 +32,8 @@ def export_hf(corpus: CorpusOpt, out: OutOpt) -> None:
     """Rows with embedded images (datasets Image features): datasets.load_dataset("parquet", data_files=...)."""
     from pipeline.export.hf import export_hf as run
 
-    try:
+    with exit_on(*STAGE_ERRORS):
         counts = run(Corpus(corpus), out)
-    except STAGE_ERRORS as exc:
-        fail(exc)
     console.print(f"export hf: {out} {counts}")
 
 
@@ -46,10 +42,8 @@ def export_authors(corpus: CorpusOpt, out: OutOpt) -> None:
     """The Robo-Dopamine authors' format: images/ + <split>.json with image paths, question and <score> answer."""
     from pipeline.export.authors import export_authors as run
 
-    try:
+    with exit_on(*STAGE_ERRORS):
         counts = run(Corpus(corpus), out)
-    except STAGE_ERRORS as exc:
-        fail(exc)
     console.print(f"export authors: {out} {counts}")
 
 

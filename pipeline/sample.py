@@ -7,13 +7,17 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.compute as pc
 
+from grm.console import progress_bar
 from grm.contracts import EPISODES, KEYFRAMES, STATES
 from grm.corpus import Corpus
+from grm.executor import Executor, LocalExecutor
 from grm.hops import ROUNDING_MODES, points_per_segment, sample_state_frames
 from grm.stages import StageRun
+from pipeline.resumable import Task, run_tasks
 
 STAGE = "sample"
 DEFAULT_CHUNK_SIZE = 20  # C, as the authors' command line
+EPISODES_PER_TASK = 5_000
 
 
 def sample_episode(keyframes: dict[str, Any], chunk_size: int, rounding: str) -> dict[str, Any]:
@@ -60,8 +64,18 @@ def parse_chunk_sizes(values: list[str]) -> tuple[int, dict[str, int]]:
     return default, per_source
 
 
+def states_batch(keyframes: list[dict[str, Any]], chunk_sizes: list[int], rounding: str) -> dict[str, pa.Table]:
+    """One resumable task: the states rows of a batch of episodes."""
+    rows = [sample_episode(k, c, rounding) for k, c in zip(keyframes, chunk_sizes, strict=True)]
+    return {"states": pa.Table.from_pylist(rows, schema=STATES.schema)}
+
+
 def build_states(
-    corpus: Corpus, chunk_size: int = DEFAULT_CHUNK_SIZE, per_source: dict[str, int] | None = None, rounding="floor"
+    corpus: Corpus,
+    chunk_size: int = DEFAULT_CHUNK_SIZE,
+    per_source: dict[str, int] | None = None,
+    rounding="floor",
+    executor: Executor | None = None,
 ) -> tuple[pa.Table, bool]:
     """(states table, whether it was rebuilt)."""
     if rounding not in ROUNDING_MODES:
@@ -76,12 +90,22 @@ def build_states(
     unknown = sorted(set(per_source) - set(source_of.values()))
     if unknown:
         raise ValueError(f"--chunk-size for source(s) {unknown} not in the corpus ({sorted(set(source_of.values()))})")
-    keyframes = corpus.read(KEYFRAMES).sort_by("episode_id")
-    rows = [
-        sample_episode(k, per_source.get(source_of[k["episode_id"]], chunk_size), rounding)
-        for k in keyframes.to_pylist()
+    keyframes = corpus.read(KEYFRAMES).sort_by("episode_id").to_pylist()
+    sizes = [per_source.get(source_of[k["episode_id"]], chunk_size) for k in keyframes]
+    step = EPISODES_PER_TASK
+    tasks = [
+        Task(
+            f"batch-{i // step:06d}", (keyframes[i : i + step], sizes[i : i + step], rounding), len(sizes[i : i + step])
+        )
+        for i in range(0, len(keyframes), step)
     ]
-    table = pa.Table.from_pylist(rows, schema=STATES.schema)
+    with progress_bar() as progress:
+        bar = progress.add_task("sample", total=len(keyframes))
+        parts = run_tasks(
+            states_batch, tasks, run.work_dir(corpus), executor or LocalExecutor(), ("states",),
+            lambda n: progress.advance(bar, n),
+        )  # fmt: skip
+    table = pa.concat_tables([part["states"] for part in parts]) if parts else STATES.schema.empty_table()
     run.record(corpus, {STATES.filename: corpus.write(STATES, table)})
     return table, True
 

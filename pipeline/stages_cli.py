@@ -8,20 +8,16 @@ from typing import Annotated
 import pyarrow.compute as pc
 import typer
 
-from grm.console import console, print_error
+from grm.console import console, exit_on
 from grm.contracts import FRAME_INDEX, PAIR_EPISODES, ContractError
 from grm.corpus import Corpus
-from grm.executor import default_workers
+from grm.executor import ExecutorError
 from grm.stages import StaleInputError
+from pipeline.executor_options import CpusPerTaskOpt, ExecutorOpt, RayAddressOpt, stage_executor
 
 CorpusOpt = Annotated[Path, typer.Option("--corpus", "-c", help="Corpus directory.")]
-WorkersOpt = Annotated[int, typer.Option(min=0, help="Worker processes; 0 = one per CPU core.")]
-STAGE_ERRORS = (StaleInputError, ContractError, FileNotFoundError, ValueError)
-
-
-def fail(exc: Exception) -> None:
-    print_error(exc)
-    raise typer.Exit(2) from exc
+WorkersOpt = Annotated[int, typer.Option(min=0, help="Worker processes (or local Ray CPUs); 0 = one per CPU core.")]
+STAGE_ERRORS = (StaleInputError, ContractError, ExecutorError, FileNotFoundError, ValueError)
 
 
 def _status_line(stage: str, rebuilt: bool, table, what: str) -> None:
@@ -34,10 +30,8 @@ def keyframes(corpus: CorpusOpt) -> None:
     """Sub-task boundaries per episode -> keyframes.parquet (dataset keyframes, else one flagged segment)."""
     from pipeline.keyframes import build_keyframes
 
-    try:
+    with exit_on(*STAGE_ERRORS):
         table, rebuilt = build_keyframes(Corpus(corpus))
-    except STAGE_ERRORS as exc:
-        fail(exc)
     _status_line("keyframes", rebuilt, table, "with keyframes")
 
 
@@ -50,15 +44,18 @@ def sample(
         ),
     ] = None,
     rounding: Annotated[str, typer.Option(help="floor (the paper's eq. 1) or round (the authors' code).")] = "floor",
+    workers: WorkersOpt = 0,
+    executor: ExecutorOpt = "local",
+    ray_address: RayAddressOpt = None,
+    cpus_per_task: CpusPerTaskOpt = 1.0,
 ) -> None:
     """Adaptive sampling of states s_0..s_M per episode (eq. 1) -> states.parquet."""
     from pipeline.sample import build_states, parse_chunk_sizes
 
-    try:
+    with exit_on(*STAGE_ERRORS):
         default, per_source = parse_chunk_sizes(chunk_size or [])
-        table, rebuilt = build_states(Corpus(corpus), default, per_source, rounding)
-    except STAGE_ERRORS as exc:
-        fail(exc)
+        with stage_executor(executor, workers, ray_address, cpus_per_task) as runner:
+            table, rebuilt = build_states(Corpus(corpus), default, per_source, rounding, runner)
     _status_line("sample", rebuilt, table, "sampled")
 
 
@@ -83,12 +80,15 @@ def pairs(
     ] = "success,unknown",
     seed: Annotated[int, typer.Option(help="Same corpus, parameters and seed: byte-identical shards.")] = 0,
     workers: WorkersOpt = 0,
+    executor: ExecutorOpt = "local",
+    ray_address: RayAddressOpt = None,
+    cpus_per_task: CpusPerTaskOpt = 1.0,
 ) -> None:
     """Stratified hop/gap pairs with zero-hop anchors and recorded augmentations -> pairs/ shards."""
     from pipeline.pairs.config import PairConfig
     from pipeline.pairs.stage import build_pairs
 
-    try:
+    with exit_on(*STAGE_ERRORS):
         config = PairConfig(
             pairs_per_episode=pairs_per_episode, hop_bins=hop_bins, gap_bins=gap_bins, zero_frac=zero_frac,
             zero_epsilon=zero_epsilon, view_dropout=view_dropout, context_dropout=context_dropout,
@@ -96,10 +96,9 @@ def pairs(
             max_pairs_per_task=max_pairs_per_task, outcomes=tuple(o.strip() for o in outcomes.split(",")), seed=seed,
         )  # fmt: skip
         target = Corpus(corpus)
-        rebuilt = build_pairs(target, config, workers or default_workers())
+        with stage_executor(executor, workers, ray_address, cpus_per_task) as runner:
+            rebuilt = build_pairs(target, config, runner)
         table = target.read(PAIR_EPISODES)
-    except STAGE_ERRORS as exc:
-        fail(exc)
     taken = pc.sum(table.column("hop_taken")).as_py() + pc.sum(table.column("zero_taken")).as_py()
     _status_line("pairs", rebuilt, table, f"paired ({taken:,} pairs before view permutations)")
 
@@ -109,16 +108,18 @@ def frames(
     size: Annotated[str, typer.Option(help="N: longer side at most N px (aspect kept); or HxW exactly.")] = "256",
     quality: Annotated[int, typer.Option(help="JPEG quality, 1-100.")] = 90,
     workers: WorkersOpt = 0,
+    executor: ExecutorOpt = "local",
+    ray_address: RayAddressOpt = None,
+    cpus_per_task: CpusPerTaskOpt = 1.0,
 ) -> None:
     """Decode every frame a pair references once, per view -> frames/ shards + frame_index.parquet."""
     from pipeline.frame_store import build_frames
 
-    try:
+    with exit_on(*STAGE_ERRORS):
         target = Corpus(corpus)
-        rebuilt = build_frames(target, size, quality, workers or default_workers())
+        with stage_executor(executor, workers, ray_address, cpus_per_task) as runner:
+            rebuilt = build_frames(target, size, quality, runner)
         table = target.read(FRAME_INDEX)
-    except STAGE_ERRORS as exc:
-        fail(exc)
     stored = pc.sum(table.column("frames")).as_py() or 0
     _status_line("frames", rebuilt, table, f"stored ({stored:,} frames per view)")
 

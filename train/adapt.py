@@ -131,10 +131,6 @@ def demonstration_samples(
     ]
 
 
-def _image_size(model: HopModel) -> int | None:
-    return getattr(getattr(model, "config", None), "image_size", None)
-
-
 def mse_on(model: HopModel, samples: list[PairSample]) -> float:
     predicted = model.predict(samples)
     target = np.array([s.hop for s in samples])
@@ -147,7 +143,7 @@ def adapt(parent: Path, out: Path, episode: dict[str, Any], keyframes: list[int]
     identity = {"kind": model.kind, "parent": str(Path(parent).resolve()), "demonstration": episode["episode_id"],
                 "keyframes": keyframes, "adapt": asdict(args)}  # fmt: skip
     run = open_run(out, identity, resume=False)
-    samples = demonstration_samples(episode, keyframes, args, _image_size(model))
+    samples = demonstration_samples(episode, keyframes, args, model.image_size)
     before = mse_on(model, samples)
     torch.manual_seed(args.seed)
     module = model.module

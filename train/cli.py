@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from grm.console import console, print_error
+from grm.console import console, exit_on
 
 train_app = typer.Typer(help="Train a General Reward Model on a corpus's pairs and frames (a run directory per run).")
 # a str: typer's Path would turn s3://bucket into s3:/bucket
@@ -55,14 +55,11 @@ def compact(
     from train.compact.train import train_compact
     from train.loop import TrainArgs
 
-    try:
+    with exit_on(*_errors()):
         config = CompactConfig(image_size=image_size, width=width, layers=layers, classify_bins=classify_bins)
         args = TrainArgs(max_steps=max_steps, batch_size=batch_size, eval_every=eval_every,
                          checkpoint_every=checkpoint_every, seed=seed, workers=workers)  # fmt: skip
         result = train_compact(corpus, run, config, args, lr, resume)
-    except _errors() as exc:
-        print_error(exc)
-        raise typer.Exit(2) from exc
     console.print(f"run {run}: step {result['step']}, train loss {result['loss']:.4f}, val MSE {result['val_mse']}")
 
 
@@ -92,7 +89,7 @@ def vlm(
     from train.loop import TrainArgs
     from train.vlm.train import VlmTrainOptions, train_vlm
 
-    try:
+    with exit_on(*_errors()):
         options = VlmTrainOptions(model=model, lora=lora, lora_rank=lora_rank, lr_vision=lr_vision,
                                   lr_projector=lr_projector, lr_llm=lr_llm, bf16=bf16,
                                   gradient_checkpointing=gradient_checkpointing)  # fmt: skip
@@ -100,9 +97,6 @@ def vlm(
                          eval_every=eval_every, checkpoint_every=checkpoint_every, seed=seed, workers=workers,
                          mixed_precision="bf16" if bf16 else "no")  # fmt: skip
         result = train_vlm(corpus, run, options, args, resume)
-    except _errors() as exc:
-        print_error(exc)
-        raise typer.Exit(2) from exc
     console.print(f"run {run}: step {result['step']}, train loss {result['loss']:.4f}, val MSE {result['val_mse']}")
 
 
@@ -125,7 +119,7 @@ def adapt(
     from train.adapt import AdaptArgs, corpus_demonstration, folder_demonstration
     from train.adapt import adapt as run_adapt
 
-    try:
+    with exit_on(*_errors()):
         if (episode is None) == (video is None):
             raise ValueError("give the demonstration as --corpus and --episode, or as --video (with --task)")
         if episode is not None:
@@ -139,9 +133,6 @@ def adapt(
             demo, keyframes = folder_demonstration(video, task, views)
         args = AdaptArgs(steps=steps, lr=lr, batch_size=batch_size, pairs=pairs, chunk_size=chunk_size, seed=seed)
         result = run_adapt(run, out, demo, keyframes, args)
-    except _errors() as exc:
-        print_error(exc)
-        raise typer.Exit(2) from exc
     console.print(f"adapted {run} on {demo['episode_id']} ({result['pairs']} pairs) -> {out}: "
                   f"MSE {result['mse_before']:.4f} -> {result['mse_after']:.4f}")  # fmt: skip
 

@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from grm.console import console, print_error
+from grm.console import console, exit_on
 from grm.executor import default_workers
 from pipeline.datagen.metaworld.config import CAMERA_VIEWS, MODES, MetaworldConfig
 from pipeline.datagen.metaworld.tasks import TASKS
@@ -42,15 +42,12 @@ def metaworld(
     """
     from pipeline.datagen.metaworld.generate import DatagenError, generate, summarize_generated
 
-    try:
+    with exit_on(ValueError, DatagenError):
         config = MetaworldConfig(
             tasks=_csv(tasks), episodes_per_task=episodes_per_task, cameras=_csv(cameras), size=size, seed=seed,
             modes=_csv(modes),
         )  # fmt: skip
         report = generate(config, out, workers or default_workers())
-    except (ValueError, DatagenError) as exc:
-        print_error(exc)
-        raise typer.Exit(2) from exc
     table = Table("task", "episodes", "frames", "success", "partial", "failure", title=f"{report.out} ({report.state})")
     for row in summarize_generated(report.out).iter_rows(named=True):
         table.add_row(*(str(row[k]) for k in ("generator_task", "episodes", "frames", "success", "partial", "failure")))

@@ -9,11 +9,12 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from grm.console import console, print_error
+from grm.console import console, exit_on
 from grm.contracts import EPISODES, ContractError
 from grm.corpus import Corpus
-from grm.executor import default_workers
+from grm.executor import ExecutorError, default_workers
 from grm.splits import SplitFractions
+from pipeline.executor_options import CpusPerTaskOpt, ExecutorOpt, RayAddressOpt, stage_executor
 from pipeline.ingest.catalog import CatalogError, load_catalog
 from pipeline.ingest.run import IngestOptions, SourceResult, ingest
 from pipeline.ingest.source import SourceSpec
@@ -28,7 +29,9 @@ ingest_app = typer.Typer(
 )
 
 CorpusOpt = Annotated[Path, typer.Option("--corpus", "-c", help="Corpus directory (created if missing).")]
-WorkersOpt = Annotated[int, typer.Option(min=0, help="Processes checking videos in parallel; 0 = one per CPU core.")]
+WorkersOpt = Annotated[
+    int, typer.Option(min=0, help="Processes (or local Ray CPUs) checking videos in parallel; 0 = one per CPU core.")
+]
 VerifyOpt = Annotated[
     str,
     typer.Option(
@@ -73,14 +76,12 @@ def _source_name(path: Path, name: str | None) -> str:
     return name or re.sub(r"[^a-z0-9_.-]+", "-", path.resolve().name.lower()).strip("-.") or "source"
 
 
-def _options(
-    workers: int, verify: str, val_frac: float | None, test_frac: float | None, default: SplitFractions | None
-):
+def _options(verify: str, val_frac: float | None, test_frac: float | None, default: SplitFractions | None):
     base = default or SplitFractions()
     splits = SplitFractions(
         val=base.val if val_frac is None else val_frac, test=base.test if test_frac is None else test_frac
     )
-    return IngestOptions(verify=verify, splits=splits, workers=workers or default_workers())
+    return IngestOptions(verify=verify, splits=splits)
 
 
 def _report(corpus: Corpus, results: list[SourceResult], strict: bool) -> None:
@@ -99,13 +100,11 @@ def _report(corpus: Corpus, results: list[SourceResult], strict: bool) -> None:
         raise typer.Exit(1)
 
 
-def _run(corpus: Path, specs: list[SourceSpec], options: IngestOptions, strict: bool) -> None:
+def _run(corpus: Path, specs: list[SourceSpec], options: IngestOptions, strict: bool, where: tuple) -> None:
+    """`where`: (executor, workers, ray address, cpus per task) as given on the command line."""
     target = Corpus(corpus)
-    try:
-        results = ingest(target, specs, options)
-    except (ContractError, ValueError) as exc:
-        print_error(exc)
-        raise typer.Exit(2) from exc
+    with exit_on(ContractError, ExecutorError, ValueError), stage_executor(*where) as executor:
+        results = ingest(target, specs, options, executor)
     _report(target, results, strict)
 
 
@@ -167,6 +166,9 @@ def ingest_catalog(
         list[str] | None, typer.Option(help="NAME=PATH: read catalog source NAME from PATH instead (repeatable).")
     ] = None,
     workers: WorkersOpt = 0,
+    executor: ExecutorOpt = "local",
+    ray_address: RayAddressOpt = None,
+    cpus_per_task: CpusPerTaskOpt = 1.0,
     verify: VerifyOpt = "full",
     val_frac: ValFracOpt = None,
     test_frac: TestFracOpt = None,
@@ -181,14 +183,11 @@ def ingest_catalog(
         console.print(ctx.get_help())
         raise typer.Exit(2)
     roots = {k: Path(v) for k, v in _pairs(root, "--root").items()}
-    try:
+    with exit_on(CatalogError, ValueError):
         specs, generators, splits = _load_catalogs(catalog, roots)
-        options = _options(workers, verify, val_frac, test_frac, splits)
-        _generate_missing(specs, generators, options.workers)
-    except (CatalogError, ValueError) as exc:
-        print_error(exc)
-        raise typer.Exit(2) from exc
-    _run(corpus, specs, options, strict)
+        options = _options(verify, val_frac, test_frac, splits)
+        _generate_missing(specs, generators, workers or default_workers())
+    _run(corpus, specs, options, strict, (executor, workers, ray_address, cpus_per_task))
 
 
 @ingest_app.command("lerobot")
@@ -216,6 +215,9 @@ def ingest_lerobot(
         str | None, typer.Option(help="Column slice with the end-effector position, e.g. observation.state[0:3].")
     ] = None,
     workers: WorkersOpt = 0,
+    executor: ExecutorOpt = "local",
+    ray_address: RayAddressOpt = None,
+    cpus_per_task: CpusPerTaskOpt = 1.0,
     verify: VerifyOpt = "full",
     val_frac: ValFracOpt = None,
     test_frac: TestFracOpt = None,
@@ -227,7 +229,8 @@ def ingest_lerobot(
         domain=domain, embodiment=embodiment, weight=weight, task=task, task_keys=tuple(task_key or ()),
         success_key=success_key, outcome=outcome, gripper_key=gripper_key, ee_position_key=ee_position_key,
     )  # fmt: skip
-    _run(corpus, [spec], _options(workers, verify, val_frac, test_frac, None), strict)
+    where = (executor, workers, ray_address, cpus_per_task)
+    _run(corpus, [spec], _options(verify, val_frac, test_frac, None), strict, where)
 
 
 @ingest_app.command("raw")
@@ -243,6 +246,9 @@ def ingest_raw(
     outcome: OutcomeOpt = "unknown",
     episode_glob: Annotated[str, typer.Option(help="Pattern of episode directories under PATH.")] = "episode_*",
     workers: WorkersOpt = 0,
+    executor: ExecutorOpt = "local",
+    ray_address: RayAddressOpt = None,
+    cpus_per_task: CpusPerTaskOpt = 1.0,
     verify: VerifyOpt = "full",
     val_frac: ValFracOpt = None,
     test_frac: TestFracOpt = None,
@@ -253,4 +259,5 @@ def ingest_raw(
         name=_source_name(path, name), format="raw_video", root=path.resolve(), views=_pairs(view, "--view"),
         domain=domain, embodiment=embodiment, weight=weight, task=task, outcome=outcome, episode_glob=episode_glob,
     )  # fmt: skip
-    _run(corpus, [spec], _options(workers, verify, val_frac, test_frac, None), strict)
+    where = (executor, workers, ray_address, cpus_per_task)
+    _run(corpus, [spec], _options(verify, val_frac, test_frac, None), strict, where)

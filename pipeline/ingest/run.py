@@ -11,7 +11,7 @@ import pyarrow.compute as pc
 from grm.console import progress_bar
 from grm.contracts import EPISODE_RECORDS, EPISODES
 from grm.corpus import Corpus
-from grm.executor import LocalExecutor
+from grm.executor import Executor, LocalExecutor
 from grm.fingerprint import fingerprint_json, fingerprint_tree
 from grm.manifest import StageRecord, code_versions
 from grm.splits import SplitFractions
@@ -30,7 +30,6 @@ READERS = {"lerobot": lerobot_candidates, "raw_video": raw_video_candidates}
 class IngestOptions:
     verify: str = "full"
     splits: SplitFractions = field(default_factory=SplitFractions)
-    workers: int = 1
     batch_size: int = 16  # episodes per resumable task
 
     def __post_init__(self):
@@ -52,7 +51,7 @@ def _source_params(spec: SourceSpec, options: IngestOptions) -> dict:
 
 
 def _ingest_source(
-    corpus: Corpus, spec: SourceSpec, options: IngestOptions, fingerprint: str, versions: dict
+    corpus: Corpus, spec: SourceSpec, options: IngestOptions, fingerprint: str, versions: dict, executor: Executor
 ) -> pa.Table:
     candidates: list[EpisodeCandidate] = READERS[spec.format](spec)
     run_key = fingerprint_json([_source_params(spec, options), fingerprint, versions])[:12]
@@ -66,7 +65,7 @@ def _ingest_source(
     with progress_bar() as progress:
         bar = progress.add_task(f"ingest {spec.name}", total=len(candidates))
         parts = run_tasks(
-            verify_batch, tasks, work_dir, LocalExecutor(options.workers), ("episodes",),
+            verify_batch, tasks, work_dir, executor, ("episodes",),
             lambda n: progress.advance(bar, n),
         )  # fmt: skip
     # Done: drop this run's checkpoints and those of earlier, abandoned runs of the same source.
@@ -82,8 +81,11 @@ def _with_splits(records: pa.Table, splits: SplitFractions) -> pa.Table:
     return records.append_column("split", pa.array(split, pa.string()))
 
 
-def ingest(corpus: Corpus, specs: list[SourceSpec], options: IngestOptions) -> list[SourceResult]:
+def ingest(
+    corpus: Corpus, specs: list[SourceSpec], options: IngestOptions, executor: Executor | None = None
+) -> list[SourceResult]:
     """Ingest `specs` into the corpus; sources already in it and not named here are kept."""
+    executor = executor or LocalExecutor()
     names = [s.name for s in specs]
     if len(set(names)) != len(names):
         raise ValueError(f"source names must be unique, got {names}")
@@ -112,7 +114,7 @@ def ingest(corpus: Corpus, specs: list[SourceSpec], options: IngestOptions) -> l
                 and spec.name in kept
             )
             if not current:
-                kept[spec.name] = _ingest_source(corpus, spec, options, fingerprint, versions)
+                kept[spec.name] = _ingest_source(corpus, spec, options, fingerprint, versions, executor)
                 params["sources"][spec.name], inputs[spec.name] = source_params, fingerprint
         except (SourceError, OSError) as exc:
             results.append(SourceResult(spec.name, "failed", error=str(exc)))

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pyarrow as pa
@@ -34,7 +34,14 @@ class EpisodeInput:
     views: list[str]
     frames: list[int]  # of the sampled states s_0..s_M
     budget: int
-    references: list[Reference] = field(default_factory=list)  # same task and split, other episodes
+    # Every sampled episode of the same task and split, this one at `own_reference`: one tuple shared by the
+    # whole group, so a task of N episodes costs N references, not N^2.
+    references: tuple[Reference, ...] = ()
+    own_reference: int = 0
+
+    def other_reference(self, k: int) -> Reference:
+        """The k-th of the group's other episodes."""
+        return self.references[k + (k >= self.own_reference)]
 
 
 def episode_rng(seed: int, episode_id: str) -> np.random.Generator:
@@ -89,8 +96,8 @@ def episode_pairs(ep: EpisodeInput, config: PairConfig) -> tuple[pa.Table, dict]
     for i in range(n_base):
         text = texts[int(rng.integers(len(texts)))]
         reference = Reference(ep.episode_id, int(frames[0]), int(frames[-1]))
-        if ep.references and rng.random() < config.replace_reference:
-            reference = ep.references[int(rng.integers(len(ep.references)))]
+        if len(ep.references) > 1 and rng.random() < config.replace_reference:
+            reference = ep.other_reference(int(rng.integers(len(ep.references) - 1)))
         for k, order in enumerate(orders):
             mask = [True] * len(order)
             if len(order) > 1 and rng.random() < config.view_dropout:

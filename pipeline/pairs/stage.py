@@ -11,7 +11,7 @@ import pyarrow.compute as pc
 from grm.console import progress_bar
 from grm.contracts import EPISODES, PAIR_EPISODES, PAIRS, STATES
 from grm.corpus import Corpus
-from grm.executor import LocalExecutor
+from grm.executor import Executor, LocalExecutor
 from grm.fingerprint import fingerprint_file
 from grm.stages import StageRun, publish_directory
 from pipeline.pairs.config import PairConfig
@@ -56,10 +56,14 @@ def plan_inputs(episodes: pa.Table, states: pa.Table, config: PairConfig) -> tup
         for eid, budget in budgets.items():
             by_task[info[eid]["task"]][eid] = budget
         budgets = {e: b for task in by_task.values() for e, b in apportion(task, config.max_pairs_per_task).items()}
-    references: dict[tuple[str, str], list[Reference]] = defaultdict(list)
+    grouped: dict[tuple[str, str], list[Reference]] = defaultdict(list)
+    position = {}
     for s in sampled:
         e = info[s["episode_id"]]
-        references[(e["task"], e["split"])].append(Reference(e["episode_id"], s["frames"][0], s["frames"][-1]))
+        group = grouped[(e["task"], e["split"])]
+        position[e["episode_id"]] = len(group)
+        group.append(Reference(e["episode_id"], s["frames"][0], s["frames"][-1]))
+    references = {key: tuple(group) for key, group in grouped.items()}
     inputs = []
     for s in sampled:
         e = info[s["episode_id"]]
@@ -68,7 +72,6 @@ def plan_inputs(episodes: pa.Table, states: pa.Table, config: PairConfig) -> tup
                 skipped_report(e["episode_id"], f"no budget left under --max-pairs-per-task for {e['task']!r}")
             )
             continue
-        others = [r for r in references[(e["task"], e["split"])] if r.episode_id != e["episode_id"]]
         inputs.append(
             EpisodeInput(
                 e["episode_id"],
@@ -79,7 +82,8 @@ def plan_inputs(episodes: pa.Table, states: pa.Table, config: PairConfig) -> tup
                 e["views"],
                 s["frames"],
                 budgets[e["episode_id"]],
-                others,
+                references[(e["task"], e["split"])],
+                position[e["episode_id"]],
             )  # fmt: skip
         )
     return inputs, skipped
@@ -122,7 +126,7 @@ def _batches(inputs: list[EpisodeInput], config: PairConfig) -> list[list[Episod
     return [*batches, current] if current else batches
 
 
-def build_pairs(corpus: Corpus, config: PairConfig, workers: int = 1) -> bool:
+def build_pairs(corpus: Corpus, config: PairConfig, executor: Executor | None = None) -> bool:
     """Write `pairs/` and `pair_episodes.parquet`; False when they were already current."""
     run = StageRun.plan(corpus, STAGE, config.params(), "pyarrow", "numpy")
     if run.is_done(corpus):
@@ -137,8 +141,9 @@ def build_pairs(corpus: Corpus, config: PairConfig, workers: int = 1) -> bool:
     with progress_bar() as progress:
         bar = progress.add_task("pairs", total=len(inputs))
         parts = run_tasks(
-            pairs_shard, tasks, work, LocalExecutor(workers), ("pairs", "report"), lambda n: progress.advance(bar, n)
-        )
+            pairs_shard, tasks, work, executor or LocalExecutor(), ("pairs", "report"),
+            lambda n: progress.advance(bar, n), collect=("report",),
+        )  # fmt: skip
     shards = work / "publish"
     shutil.rmtree(shards, ignore_errors=True)
     shards.mkdir()

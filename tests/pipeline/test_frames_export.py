@@ -11,6 +11,7 @@ from typer.testing import CliRunner
 from grm.cli import app
 from grm.contracts import EPISODES, FRAME_INDEX, FRAMES, PAIRS
 from grm.corpus import Corpus
+from grm.executor import LocalExecutor
 from grm.frame_store import FrameStore, decode_jpeg, target_size
 from grm.frames import FrameReader
 from grm.score_text import parse_score
@@ -39,7 +40,7 @@ def label(corpus, config, chunk_size=20, size="128"):
 @pytest.fixture(scope="module")
 def fixture_corpus(tmp_path_factory):
     corpus = Corpus(tmp_path_factory.mktemp("fixture") / "corpus")
-    ingest(corpus, load_catalog(CATALOGS / "robo-dopamine-example.yaml").sources, IngestOptions(workers=2))
+    ingest(corpus, load_catalog(CATALOGS / "robo-dopamine-example.yaml").sources, IngestOptions(), LocalExecutor(2))
     config = PairConfig(pairs_per_episode=40, view_dropout=0.3, context_dropout=0.3, view_permutations=2)
     return label(corpus, config)
 

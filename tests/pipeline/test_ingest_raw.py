@@ -8,6 +8,7 @@ import pytest
 import pipeline.ingest.run as ingest_run
 from grm.contracts import EPISODES
 from grm.corpus import Corpus
+from grm.executor import LocalExecutor
 from grm.frames import FrameReader
 from pipeline.ingest.run import IngestOptions, ingest
 from pipeline.ingest.source import SourceError, SourceSpec
@@ -138,7 +139,7 @@ def test_rerun_is_a_no_op_and_bytes_are_reproducible(tmp_path):
     root = build_raw(tmp_path / "src", {"episode_000": 8, "episode_001": 9})
     a, b = Corpus(tmp_path / "a"), Corpus(tmp_path / "b")
     ingest(a, [spec(root)], IngestOptions())
-    ingest(b, [spec(root)], IngestOptions(workers=2, batch_size=1))
+    ingest(b, [spec(root)], IngestOptions(batch_size=1), LocalExecutor(2))
     assert a.path(EPISODES).read_bytes() == b.path(EPISODES).read_bytes()
     before = a.path(EPISODES).stat().st_mtime_ns
     [again] = ingest(a, [spec(root)], IngestOptions())

@@ -12,6 +12,7 @@ import pytest
 
 import pipeline.pairs.stage as pairs_stage
 from grm.contracts import PAIR_EPISODES, PAIRS
+from grm.executor import LocalExecutor
 from grm.hops import apply_hop, hop_label
 from grm.stages import StaleInputError
 from pipeline.keyframes import build_keyframes
@@ -127,7 +128,7 @@ def test_shards_are_byte_identical_across_runs_workers_and_hash_seeds(tmp_path, 
     results = []
     for name, workers in (("one", 1), ("two", 2)):
         corpus = sampled_corpus(tmp_path / name, rows)
-        build_pairs(corpus, PairConfig(pairs_per_episode=100, view_dropout=0.3, seed=7), workers=workers)
+        build_pairs(corpus, PairConfig(pairs_per_episode=100, view_dropout=0.3, seed=7), LocalExecutor(workers))
         results.append([p.read_bytes() for p in corpus.shard_paths(PAIRS)])
     assert len(results[0]) == 3 and results[0] == results[1]
     script = (

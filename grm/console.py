@@ -14,7 +14,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 console = Console(stderr=True, width=None if sys.stderr.isatty() else 120)
 
 
-def progress_bar() -> Progress:
+def progress_bar(disable: bool = False) -> Progress:
     """A progress display for counted work (episodes, pairs, frames); use as a context manager."""
     return Progress(
         TextColumn("[bold]{task.description}"),
@@ -25,6 +25,7 @@ def progress_bar() -> Progress:
         TimeRemainingColumn(),
         console=console,
         transient=False,
+        disable=disable,
     )
 
 

@@ -22,7 +22,15 @@ from transformers import get_cosine_schedule_with_warmup
 from grm.console import console, progress_bar
 from train.data import make_loader
 from train.hop_model import HopModel
-from train.run_dir import append_metrics, checkpoint_dir, latest_checkpoint, prune_checkpoints, truncate_metrics
+from train.run_dir import (
+    append_metrics,
+    checkpoint_dir,
+    join_run,
+    latest_checkpoint,
+    open_run,
+    prune_checkpoints,
+    truncate_metrics,
+)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -47,6 +55,14 @@ class TrainArgs:
             for k, v in asdict(self).items()
             if k not in ("max_steps", "eval_every", "checkpoint_every", "log_every")
         }
+
+
+def start_run(run: Path, identity: dict[str, Any], resume: bool, args: TrainArgs) -> tuple[Path, Accelerator]:
+    """This process's accelerator, and the run: the main process creates or reopens it, the others wait and join it."""
+    accelerator = Accelerator(gradient_accumulation_steps=args.grad_accum, mixed_precision=args.mixed_precision)
+    path = open_run(run, identity, resume) if accelerator.is_main_process else None
+    accelerator.wait_for_everyone()
+    return path or join_run(run, identity), accelerator
 
 
 def evaluate_mse(model: HopModel, root: Path | str, image_size: int | None, batch_size: int) -> tuple[float, int]:
@@ -74,24 +90,28 @@ def train(
     args: TrainArgs,
     image_size: int | None,
     resume: bool,
+    accelerator: Accelerator,  # from start_run
 ) -> dict[str, float]:
-    accelerator = Accelerator(gradient_accumulation_steps=args.grad_accum, mixed_precision=args.mixed_precision)
     set_seed(args.seed)
     optimizer = torch.optim.AdamW(param_groups, weight_decay=args.weight_decay)
     scheduler = get_cosine_schedule_with_warmup(
         optimizer, math.ceil(args.warmup_ratio * args.max_steps), args.max_steps
     )
     module, optimizer, scheduler = accelerator.prepare(model.module, optimizer, scheduler)
+    main = accelerator.is_main_process  # the one that logs; every process steps, evaluates and checkpoints
 
     step = 0
     if resume and (checkpoint := latest_checkpoint(run)) is not None:
         position = json.loads((checkpoint / "position.json").read_text())
-        if position["workers"] != args.workers or position["batch_size"] != args.batch_size:
-            raise ValueError(f"{checkpoint} was written with {position}; resume with the same --workers and batch size")
+        if {"processes": 1} | position != data_position(position["step"], args, accelerator):  # older: 1 process
+            raise ValueError(
+                f"{checkpoint} was written with {position}; resume with the same --workers, batch size and processes"
+            )
         accelerator.load_state(str(checkpoint))
         step = position["step"]
-        truncate_metrics(run, step)
-        console.print(f"resuming {run} at step {step}")
+        if main:
+            truncate_metrics(run, step)
+            console.print(f"resuming {run} at step {step}")
     loader = make_loader(root, "train", args.batch_size, model.collate, image_size, args.seed, args.workers,
                          skip_batches=step * args.grad_accum,
                          process=(accelerator.process_index, accelerator.num_processes))  # fmt: skip
@@ -99,11 +119,18 @@ def train(
     module.train()
     last: dict[str, float] = {}
     started, seen = time.perf_counter(), 0
-    with progress_bar() as progress:
+    with progress_bar(disable=not main) as progress:
         bar = progress.add_task("train", total=args.max_steps, completed=step)
         while step < args.max_steps:
             for _ in range(args.grad_accum):
-                batch = next(batches).to(accelerator.device)
+                batch = next(batches, None)
+                if batch is None:
+                    raise ValueError(
+                        f"process {accelerator.process_index} got no training pairs: the train split's pair shards "
+                        f"are fewer than the {accelerator.num_processes} processes x {max(args.workers, 1)} loader "
+                        "workers reading them; use fewer --workers or processes"
+                    )
+                batch = batch.to(accelerator.device)
                 with accelerator.accumulate(module):
                     loss = model.loss(batch, module)
                     accelerator.backward(loss)
@@ -121,7 +148,8 @@ def train(
                 row["val_mse"], _ = evaluate_mse(model, root, image_size, args.batch_size)
                 module.train()
             if step % args.log_every == 0 or row["val_mse"] != "" or step == args.max_steps:
-                append_metrics(run, row)
+                if main:
+                    append_metrics(run, row)
                 last = row
             if (args.checkpoint_every and step % args.checkpoint_every == 0) or step == args.max_steps:
                 save_checkpoint(accelerator, run, step, args)
@@ -135,6 +163,14 @@ def train(
 def save_checkpoint(accelerator: Accelerator, run: Path, step: int, args: TrainArgs) -> None:
     target = checkpoint_dir(run, step)
     accelerator.save_state(str(target))
-    position = {"step": step, "workers": args.workers, "batch_size": args.batch_size}
-    (target / "position.json").write_text(json.dumps(position) + "\n")  # last: marks the checkpoint complete
-    prune_checkpoints(run)
+    accelerator.wait_for_everyone()
+    if accelerator.is_main_process:
+        position = data_position(step, args, accelerator)
+        (target / "position.json").write_text(json.dumps(position) + "\n")  # last: marks the checkpoint complete
+        prune_checkpoints(run)
+
+
+def data_position(step: int, args: TrainArgs, accelerator: Accelerator) -> dict[str, int]:
+    """Where the data streams stand: a resumed run must read them the same way to skip exactly what was seen."""
+    processes = accelerator.num_processes
+    return {"step": step, "workers": args.workers, "batch_size": args.batch_size, "processes": processes}

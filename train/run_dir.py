@@ -45,6 +45,14 @@ def open_run(path: Path, identity: dict[str, Any], resume: bool) -> Path:
     return path
 
 
+def join_run(path: Path, identity: dict[str, Any]) -> Path:
+    """The run another process (the main one) opened: it must exist and be this run."""
+    record = Path(path) / RUN_FILE
+    if not record.exists() or json.loads(record.read_text())["identity"] != identity:
+        raise RunError(f"{path}: the main process did not open this run (see its error)")
+    return Path(path)
+
+
 def checkpoint_dir(run: Path, step: int) -> Path:
     return run / "checkpoints" / f"step-{step:07d}"
 

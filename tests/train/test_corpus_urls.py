@@ -1,6 +1,9 @@
 """Training from a corpus at an fsspec URL: the samples of its folder, a run, a clear missing-package error."""
 
 import json
+import os
+import socket
+import subprocess
 import sys
 
 import fsspec
@@ -89,3 +92,31 @@ def test_a_url_without_its_filesystem_package_says_what_to_install(monkeypatch, 
         open_corpus("s3://bucket/corpus")
     result = CliRunner().invoke(app, ["train", "compact", "-c", "s3://bucket/corpus", "--run", str(tmp_path / "r")])
     assert result.exit_code == 2 and "s3://bucket/corpus" in result.output and "pip install s3fs" in result.output
+
+
+def test_two_processes_train_one_run_from_a_url(corpus, tmp_path):
+    """Two CPU processes given the environment `accelerate launch` / torchrun gives each: one run, one log."""
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    run = tmp_path / "run"
+    command = [sys.executable, "-m", "grm", "train", "compact", "-c", corpus.root.as_uri(), "--run", str(run),
+               "--max-steps", "4", "--batch-size", "4", "--image-size", "32", "--width", "32", "--layers", "1",
+               "--eval-every", "2", "--checkpoint-every", "2", "--workers", "0"]  # fmt: skip
+    world = {"WORLD_SIZE": "2", "MASTER_ADDR": "127.0.0.1", "MASTER_PORT": str(port), "ACCELERATE_USE_CPU": "1"}
+    processes = [
+        subprocess.Popen(
+            command,
+            env=os.environ | world | {"RANK": str(r), "LOCAL_RANK": str(r)},
+            text=True,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+        )  # fmt: skip
+        for r in (0, 1)
+    ]
+    outputs = [p.communicate(timeout=300)[0] for p in processes]
+    assert [p.returncode for p in processes] == [0, 0], "\n".join(o[-2000:] for o in outputs)
+    assert [row["step"] for row in read_metrics(run)] == ["2", "4"]  # logged once, by the main process
+    assert (run / "model" / "model.safetensors").exists()
+    position = json.loads(sorted((run / "checkpoints").glob("step-*"))[-1].joinpath("position.json").read_text())
+    assert position == {"step": 4, "workers": 0, "batch_size": 4, "processes": 2}

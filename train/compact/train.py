@@ -10,8 +10,7 @@ from accelerate.utils import set_seed
 from grm.corpus import open_corpus
 from train.compact.model import CompactConfig, CompactGRM
 from train.data import corpus_fingerprint
-from train.loop import TrainArgs, train
-from train.run_dir import open_run
+from train.loop import TrainArgs, start_run, train
 
 
 def train_compact(
@@ -22,7 +21,8 @@ def train_compact(
         "kind": "compact", "corpus": str(corpus.root), "corpus_fingerprint": corpus_fingerprint(corpus),
         "model": asdict(config), "train": args.identity(), "lr": lr, "parent": None,
     }  # fmt: skip
-    run = open_run(run, identity, resume)
+    run, accelerator = start_run(run, identity, resume, args)
     set_seed(args.seed)  # the initial weights belong to the run too
     model = CompactGRM(config)
-    return train(model, [{"params": model.parameters(), "lr": lr}], corpus.root, run, args, config.image_size, resume)
+    groups = [{"params": model.parameters(), "lr": lr}]
+    return train(model, groups, corpus.root, run, args, config.image_size, resume, accelerator)

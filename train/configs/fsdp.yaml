@@ -1,4 +1,4 @@
-# accelerate launch --config_file train/configs/fsdp.yaml -m grm.cli train vlm --corpus C --run R --model M --no-lora --bf16
+# accelerate launch --config_file train/configs/fsdp.yaml -m grm train vlm --corpus C --run R --model M --no-lora --bf16
 # One node with 8 GPUs; for several nodes see fsdp_multinode.yaml and docs/training.md.
 compute_environment: LOCAL_MACHINE
 distributed_type: FSDP

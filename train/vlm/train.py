@@ -10,8 +10,7 @@ from accelerate.utils import set_seed
 
 from grm.corpus import open_corpus
 from train.data import corpus_fingerprint
-from train.loop import TrainArgs, train
-from train.run_dir import open_run
+from train.loop import TrainArgs, start_run, train
 from train.vlm.model import LORA_TARGETS, VlmGRM
 
 
@@ -61,7 +60,7 @@ def train_vlm(corpus_location: Path | str, run: Path, options: VlmTrainOptions, 
         "kind": "vlm", "corpus": str(corpus.root), "corpus_fingerprint": corpus_fingerprint(corpus),
         "model": asdict(options), "train": args.identity(), "parent": None,
     }  # fmt: skip
-    run = open_run(run, identity, resume)
+    run, accelerator = start_run(run, identity, resume, args)
     set_seed(args.seed)  # LoRA adapters start from random weights
     grm = prepare_model(options)
-    return train(grm, parameter_groups(grm, options), corpus.root, run, args, None, resume)
+    return train(grm, parameter_groups(grm, options), corpus.root, run, args, None, resume, accelerator)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import shutil
 from collections import defaultdict
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -48,24 +49,26 @@ def episode_frames(episode: dict[str, Any], frames: list[int], size: str, qualit
     return columns
 
 
-def frames_shard(work: list[tuple[dict, list[int]]], size: str, quality: int) -> dict[str, pa.Table]:
-    """One resumable task: the stored frames of a batch of episodes, and how each went."""
-    tables, index = [], []
+def frames_shard(work: list[tuple[dict, list[int]]], size: str, quality: int) -> Iterator[tuple[str, pa.Table]]:
+    """One resumable task: each episode's stored frames as soon as they are made, then how each episode went.
+
+    Streamed (see pipeline/resumable.py): a worker holds one episode's JPEGs at a time, not its shard's.
+    """
+    index, stored = [], 0
     for episode, frames in work:
         try:
             columns = episode_frames(episode, frames, size, quality)
         except (FrameReadError, VideoDecodeError, ValueError) as exc:
             index.append({"episode_id": episode["episode_id"], "status": "skipped", "error": str(exc), "frames": 0})
             continue
-        tables.append(pa.table(columns, schema=FRAMES.schema))
         index.append({"episode_id": episode["episode_id"], "status": "ok", "error": None, "frames": len(frames)})
+        yield "frames", FRAMES.validate(pa.table(columns, schema=FRAMES.schema), "frame shard")
+        stored += 1
+    if not stored:
+        yield "frames", FRAMES.schema.empty_table()
     for row in index:
         row.update(shard=None, row_group=None)  # known once the shard is published
-    frames_table = pa.concat_tables(tables) if tables else FRAMES.schema.empty_table()
-    return {
-        "frames": FRAMES.validate(frames_table, "frame shard"),
-        "index": pa.Table.from_pylist(index, schema=FRAME_INDEX.schema),
-    }
+    yield "index", pa.Table.from_pylist(index, schema=FRAME_INDEX.schema)
 
 
 def referenced_frames(corpus: Corpus) -> dict[str, list[int]]:

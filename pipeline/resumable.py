@@ -8,15 +8,20 @@ bytes, and bulk data (JPEG frames, pairs) never passes through the driver.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from grm.atomic import write_parquet_atomic
+from grm.atomic import PARQUET_OPTIONS, atomic_path, write_row_groups
 from grm.executor import Executor
+
+# A task gives its outputs whole ({output: table}) or as a stream of (output, table) pieces, each written as it
+# comes (a stage that makes big rows, like JPEG frames, then holds one piece at a time, not a whole shard).
+TaskOutput = dict[str, pa.Table] | Iterable[tuple[str, pa.Table]]
 
 
 @dataclass(frozen=True)
@@ -31,17 +36,27 @@ def part_path(work_dir: Path, task: Task, output: str) -> Path:
 
 
 def write_task_outputs(
-    fn: Callable[..., dict[str, pa.Table]], args: tuple, paths: dict[str, Path], row_groups_by: dict[str, str]
+    fn: Callable[..., TaskOutput], args: tuple, paths: dict[str, Path], row_groups_by: dict[str, str]
 ) -> dict[str, int]:
-    """Run one task where the executor put it and write its tables; return their row counts."""
-    tables = fn(*args)
-    for output, path in paths.items():
-        write_parquet_atomic(tables[output], path, row_groups_by.get(output))
-    return {output: len(tables[output]) for output in paths}
+    """Run one task where the executor put it and write its tables as they come; return their row counts."""
+    result = fn(*args)
+    pieces = result.items() if isinstance(result, dict) else result
+    rows = dict.fromkeys(paths, 0)
+    with ExitStack() as files:
+        writers: dict[str, pq.ParquetWriter] = {}
+        for output, table in pieces:
+            if output not in writers:
+                tmp = files.enter_context(atomic_path(paths[output]))
+                writers[output] = files.enter_context(pq.ParquetWriter(tmp, table.schema, **PARQUET_OPTIONS))
+            write_row_groups(writers[output], table, row_groups_by.get(output))
+            rows[output] += len(table)
+        if missing := sorted(set(paths) - set(writers)):
+            raise ValueError(f"{getattr(fn, '__name__', fn)} gave no table for {missing}")
+    return rows
 
 
 def run_tasks(
-    fn: Callable[..., dict[str, pa.Table]],
+    fn: Callable[..., TaskOutput],
     tasks: Sequence[Task],
     work_dir: Path,
     executor: Executor,
@@ -52,7 +67,7 @@ def run_tasks(
 ) -> list[dict[str, pa.Table]]:
     """Run the tasks not yet done; return every task's {output: table} for the `collect` outputs, in task order.
 
-    `fn(*task.args)` returns one table per name in `outputs`; `row_groups_by`
+    `fn(*task.args)` gives every name in `outputs` at least one table; `row_groups_by`
     maps an output to a column whose runs of equal values become row groups.
     `collect` (default: all outputs) names the small outputs the caller reads
     back; the others stay on disk as part files.

@@ -43,6 +43,7 @@ bench: $(BIN)/.installed
 	$(BIN)/python -m bench.pairs
 	$(BIN)/python -m bench.train
 	$(BIN)/python -m bench.reward
+	$(BIN)/python -m bench.scale
 
 clean:
 	rm -rf $(VENV) corpora runs .pytest_cache .ruff_cache

@@ -103,7 +103,8 @@ def test_two_processes_train_one_run_from_a_url(corpus, tmp_path):
     command = [sys.executable, "-m", "grm", "train", "compact", "-c", corpus.root.as_uri(), "--run", str(run),
                "--max-steps", "4", "--batch-size", "4", "--image-size", "32", "--width", "32", "--layers", "1",
                "--eval-every", "2", "--checkpoint-every", "2", "--workers", "0"]  # fmt: skip
-    world = {"WORLD_SIZE": "2", "MASTER_ADDR": "127.0.0.1", "MASTER_PORT": str(port), "ACCELERATE_USE_CPU": "1"}
+    world = {"WORLD_SIZE": "2", "MASTER_ADDR": "127.0.0.1", "MASTER_PORT": str(port), "ACCELERATE_USE_CPU": "1",
+             "OMP_NUM_THREADS": "1"}  # fmt: skip
     processes = [
         subprocess.Popen(
             command,
@@ -114,7 +115,11 @@ def test_two_processes_train_one_run_from_a_url(corpus, tmp_path):
         )  # fmt: skip
         for r in (0, 1)
     ]
-    outputs = [p.communicate(timeout=300)[0] for p in processes]
+    try:
+        outputs = [p.communicate(timeout=240)[0] for p in processes]
+    finally:
+        for p in processes:  # a hung rendezvous or collective must fail the test, not hang the suite
+            p.kill()
     assert [p.returncode for p in processes] == [0, 0], "\n".join(o[-2000:] for o in outputs)
     assert [row["step"] for row in read_metrics(run)] == ["2", "4"]  # logged once, by the main process
     assert (run / "model" / "model.safetensors").exists()

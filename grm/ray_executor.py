@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable, Iterator, Sequence
+from itertools import islice
 from typing import Any
 
 from grm.executor import ExecutorError
@@ -69,7 +70,7 @@ class RayExecutor:
         window = max(1, int(self.in_flight_per_cpu * cpus / self.cpus_per_task))
         position: dict[Any, int] = {}
         queued = iter(enumerate(arg_tuples))
-        for i, args in _take(queued, window):
+        for i, args in islice(queued, window):
             position[remote.remote(fn_ref, *args)] = i
         while position:
             [done], _ = ray.wait(list(position), num_returns=1)
@@ -80,7 +81,7 @@ class RayExecutor:
                 raise  # the task's own exception (also an instance of its class)
             except ray.exceptions.RayError as exc:  # worker or node lost more often than it was retried
                 raise ExecutorError(f"task {i} failed on Ray after {self.max_retries} retries: {exc}") from exc
-            for j, args in _take(queued, 1):
+            for j, args in islice(queued, 1):
                 position[remote.remote(fn_ref, *args)] = j
             yield i, result
 
@@ -93,7 +94,3 @@ class RayExecutor:
 def _call(fn: Callable[..., Any], *args: Any) -> Any:
     """The one remote function: any picklable callable (a function, a builtin, a callable object) runs as a task."""
     return fn(*args)
-
-
-def _take(items: Iterator, n: int) -> list:
-    return [item for _, item in zip(range(n), items, strict=False)]

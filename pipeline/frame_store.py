@@ -54,7 +54,7 @@ def frames_shard(work: list[tuple[dict, list[int]]], size: str, quality: int) ->
 
     Streamed (see pipeline/resumable.py): a worker holds one episode's JPEGs at a time, not its shard's.
     """
-    index, stored = [], 0
+    index = []
     for episode, frames in work:
         try:
             columns = episode_frames(episode, frames, size, quality)
@@ -63,8 +63,7 @@ def frames_shard(work: list[tuple[dict, list[int]]], size: str, quality: int) ->
             continue
         index.append({"episode_id": episode["episode_id"], "status": "ok", "error": None, "frames": len(frames)})
         yield "frames", FRAMES.validate(pa.table(columns, schema=FRAMES.schema), "frame shard")
-        stored += 1
-    if not stored:
+    if not any(row["status"] == "ok" for row in index):
         yield "frames", FRAMES.schema.empty_table()
     for row in index:
         row.update(shard=None, row_group=None)  # known once the shard is published

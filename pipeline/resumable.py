@@ -37,11 +37,10 @@ def part_path(work_dir: Path, task: Task, output: str) -> Path:
 
 def write_task_outputs(
     fn: Callable[..., TaskOutput], args: tuple, paths: dict[str, Path], row_groups_by: dict[str, str]
-) -> dict[str, int]:
-    """Run one task where the executor put it and write its tables as they come; return their row counts."""
+) -> None:
+    """Run one task where the executor put it and write its tables as they come."""
     result = fn(*args)
     pieces = result.items() if isinstance(result, dict) else result
-    rows = dict.fromkeys(paths, 0)
     with ExitStack() as files:
         writers: dict[str, pq.ParquetWriter] = {}
         for output, table in pieces:
@@ -49,10 +48,8 @@ def write_task_outputs(
                 tmp = files.enter_context(atomic_path(paths[output]))
                 writers[output] = files.enter_context(pq.ParquetWriter(tmp, table.schema, **PARQUET_OPTIONS))
             write_row_groups(writers[output], table, row_groups_by.get(output))
-            rows[output] += len(table)
         if missing := sorted(set(paths) - set(writers)):
             raise ValueError(f"{getattr(fn, '__name__', fn)} gave no table for {missing}")
-    return rows
 
 
 def run_tasks(

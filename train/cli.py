@@ -33,6 +33,10 @@ def _errors():
     return (ContractError, FileNotFoundError, MissingFilesystemError, RunError, StaleInputError, ValueError)
 
 
+def _print_result(run: Path, result: dict) -> None:
+    console.print(f"run {run}: step {result['step']}, train loss {result['loss']:.4f}, val MSE {result['val_mse']}")
+
+
 @train_app.command()
 def compact(
     corpus: CorpusOpt,
@@ -60,7 +64,7 @@ def compact(
         args = TrainArgs(max_steps=max_steps, batch_size=batch_size, eval_every=eval_every,
                          checkpoint_every=checkpoint_every, seed=seed, workers=workers)  # fmt: skip
         result = train_compact(corpus, run, config, args, lr, resume)
-    console.print(f"run {run}: step {result['step']}, train loss {result['loss']:.4f}, val MSE {result['val_mse']}")
+    _print_result(run, result)
 
 
 @train_app.command()
@@ -97,7 +101,7 @@ def vlm(
                          eval_every=eval_every, checkpoint_every=checkpoint_every, seed=seed, workers=workers,
                          mixed_precision="bf16" if bf16 else "no")  # fmt: skip
         result = train_vlm(corpus, run, options, args, resume)
-    console.print(f"run {run}: step {result['step']}, train loss {result['loss']:.4f}, val MSE {result['val_mse']}")
+    _print_result(run, result)
 
 
 def adapt(

@@ -19,10 +19,10 @@ from pathlib import Path
 from rich.console import Console
 from rich.table import Table
 
-from pipeline.datagen.metaworld.config import MetaworldConfig
-from pipeline.datagen.metaworld.generate import generate
-from pipeline.datagen.metaworld.render import CameraRig
-from pipeline.datagen.metaworld.rollout import plan_episodes, rollout, scene_for
+from grm.pipeline.datagen.metaworld.config import MetaworldConfig
+from grm.pipeline.datagen.metaworld.generate import generate
+from grm.pipeline.datagen.metaworld.render import CameraRig
+from grm.pipeline.datagen.metaworld.rollout import plan_episodes, rollout, scene_for
 
 TASKS = ["pick-place-v3", "drawer-open-v3", "push-v3", "button-press-topdown-v3"]
 CAMERAS = ["corner", "topview", "gripperPOV"]

@@ -23,9 +23,9 @@ from rich.table import Table
 
 from grm.contracts import EPISODES
 from grm.corpus import Corpus
-from grm.frames import FrameReader, VideoSegment, count_decodable_frames
-from pipeline.ingest.catalog import load_catalog
-from pipeline.ingest.run import IngestOptions, ingest
+from grm.pipeline.ingest.catalog import load_catalog
+from grm.pipeline.ingest.run import IngestOptions, ingest
+from grm.video import FrameReader, VideoSegment, count_decodable_frames
 
 ROOT = Path(__file__).resolve().parents[1]
 

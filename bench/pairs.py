@@ -26,14 +26,14 @@ from grm.contracts import EPISODES, FRAMES, STATES
 from grm.corpus import Corpus
 from grm.executor import LocalExecutor
 from grm.frame_store import encode_jpeg, target_size
-from pipeline.frame_store import build_frames, referenced_frames
-from pipeline.ingest.catalog import load_catalog
-from pipeline.ingest.run import IngestOptions, ingest
-from pipeline.keyframes import build_keyframes
-from pipeline.pairs.config import PairConfig
-from pipeline.pairs.episode import episode_pairs
-from pipeline.pairs.stage import build_pairs, plan_inputs
-from pipeline.sample import build_states
+from grm.pipeline.frames import build_frames, referenced_frames
+from grm.pipeline.ingest.catalog import load_catalog
+from grm.pipeline.ingest.run import IngestOptions, ingest
+from grm.pipeline.keyframes import build_keyframes
+from grm.pipeline.pairs.config import PairConfig
+from grm.pipeline.pairs.episode import episode_pairs
+from grm.pipeline.pairs.stage import build_pairs, plan_inputs
+from grm.pipeline.sample import build_states
 from tests.corpus_builders import episode_row, segments, synthetic_corpus
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -22,9 +22,9 @@ import torch
 from rich.console import Console
 from rich.table import Table
 
-from eval.perspectives import EpisodeFrames, perspective_samples, predict_hops, progress_curves
-from eval.reward import GRMReward, RewardConfig
-from train.compact.model import CompactConfig, CompactGRM
+from grm.eval.perspectives import EpisodeFrames, perspective_samples, predict_hops, progress_curves
+from grm.models.compact import CompactConfig, CompactGRM
+from grm.reward.online import GRMReward, RewardConfig
 
 VIEWS = ["front", "top", "wrist"]
 

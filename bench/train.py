@@ -19,13 +19,14 @@ import torch
 from rich.console import Console
 from rich.table import Table
 
+from grm.models.compact import CompactConfig, CompactGRM
+from grm.models.samples import PairSample
+from grm.train.compact import train_compact
+from grm.train.data import make_loader
+from grm.train.loop import TrainArgs
+from grm.train.run_dir import read_metrics
+from grm.vocabulary import ROLES
 from tests.corpus_builders import labelled_raw_corpus
-from train.compact.model import CompactConfig, CompactGRM
-from train.compact.train import train_compact
-from train.data import make_loader
-from train.loop import TrainArgs
-from train.run_dir import read_metrics
-from train.samples import ROLES, PairSample
 
 CONFIG = CompactConfig()  # the command's defaults: 64 px, width 128, 3 layers
 

@@ -21,10 +21,11 @@ import numpy as np
 import torch
 from transformers import Qwen2_5_VLConfig, Qwen2_5_VLForConditionalGeneration
 
-from train.samples import ROLES, PairSample
-from train.vlm.model import VlmGRM
-from train.vlm.tiny import SPECIAL_TOKENS, tiny_processor, tiny_tokenizer
-from train.vlm.train import VlmTrainOptions, parameter_groups
+from grm.models.samples import PairSample
+from grm.models.vlm.model import VlmGRM
+from grm.models.vlm.tiny import SPECIAL_TOKENS, tiny_processor, tiny_tokenizer
+from grm.train.vlm import VlmTrainOptions, parameter_groups
+from grm.vocabulary import ROLES
 
 VOCAB = 151936  # Qwen2.5-VL's embedding size
 
@@ -59,7 +60,7 @@ def measure(lora: bool, steps: int, images: int, batch_size: int) -> dict:
     if lora:
         from peft import LoraConfig, get_peft_model
 
-        from train.vlm.model import LORA_TARGETS
+        from grm.models.vlm.model import LORA_TARGETS
 
         grm.model = get_peft_model(model, LoraConfig(r=16, lora_alpha=32, target_modules=LORA_TARGETS))
     optimizer = torch.optim.AdamW(parameter_groups(grm, options), weight_decay=0.1)

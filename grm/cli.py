@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import typer
 
-import annotate.cli
-import eval.cli
-import pipeline.cli
-import train.cli
+import grm.annotate.cli
+import grm.eval.cli
+import grm.pipeline.cli
+import grm.train.cli
 from grm import __version__
 
 app = typer.Typer(
@@ -16,10 +16,10 @@ app = typer.Typer(
     no_args_is_help=True,
     pretty_exceptions_show_locals=False,
 )
-pipeline.cli.register(app)
-annotate.cli.register(app)
-train.cli.register(app)
-eval.cli.register(app)
+grm.pipeline.cli.register(app)
+grm.annotate.cli.register(app)
+grm.train.cli.register(app)
+grm.eval.cli.register(app)
 
 
 def _version(value: bool) -> None:

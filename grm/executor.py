@@ -2,7 +2,7 @@
 
 A task is a module-level function plus picklable arguments, so the same task runs
 inline, in a local process pool, or as a Ray task on a cluster (grm/ray_executor.py).
-Tasks write their own outputs (see pipeline/resumable.py) and return small
+Tasks write their own outputs (see grm/pipeline/resumable.py) and return small
 summaries, so no executor carries a corpus's bulk through the driver.
 """
 

@@ -13,6 +13,8 @@ import numpy as np
 
 from grm.hops import apply_hop
 
+PAPER_LIBERO_ALPHA = 20.0  # the paper's consistency sensitivity (alpha of eq. 10) for LIBERO
+
 
 def incremental_progress(incremental: np.ndarray) -> np.ndarray:
     """Phi_I chained on itself from Phi(s_0) = 0 (eq. 5-6, the incremental perspective alone)."""

@@ -12,6 +12,14 @@ CANONICAL_VIEWS = (
     "left_wrist",
     "right_wrist",
 )
+# How prompts name each view.
+VIEW_NAMES = {
+    "front": "front camera", "top": "overhead camera", "side_left": "left side camera",
+    "side_right": "right side camera", "back": "rear camera", "wrist": "wrist camera",
+    "left_wrist": "left wrist camera", "right_wrist": "right wrist camera",
+}  # fmt: skip
+# The four pictures of a pair sample: the episode's start and goal references, the BEFORE and AFTER states.
+ROLES = ("init", "goal", "before", "after")
 OUTCOMES = ("success", "partial", "failure", "unknown")
 DOMAINS = ("real", "sim", "human")
 SPLITS = ("train", "val", "test")

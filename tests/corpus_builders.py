@@ -53,13 +53,13 @@ def labelled_raw_corpus(
     root: Path, episodes: int = 8, frames: int = 60, splits: SplitFractions | None = None
 ) -> Corpus:
     """A corpus of small written videos taken through every labelling stage (pairs and frames at 48 px)."""
-    from pipeline.frame_store import build_frames
-    from pipeline.ingest.run import IngestOptions, ingest
-    from pipeline.ingest.source import SourceSpec
-    from pipeline.keyframes import build_keyframes
-    from pipeline.pairs.config import PairConfig
-    from pipeline.pairs.stage import build_pairs
-    from pipeline.sample import build_states
+    from grm.pipeline.frames import build_frames
+    from grm.pipeline.ingest.run import IngestOptions, ingest
+    from grm.pipeline.ingest.source import SourceSpec
+    from grm.pipeline.keyframes import build_keyframes
+    from grm.pipeline.pairs.config import PairConfig
+    from grm.pipeline.pairs.stage import build_pairs
+    from grm.pipeline.sample import build_states
     from tests.builders import build_raw
 
     raw = build_raw(root / "raw", {f"episode_{i:03d}": frames + 5 * i for i in range(episodes)}, progress_visible=True)

@@ -12,8 +12,8 @@ import cv2
 from grm.contracts import EPISODES, PAIRS
 from grm.corpus import Corpus
 from grm.frame_store import target_size
+from grm.pipeline.export.authors import question
 from grm.score_text import format_score
-from pipeline.export.authors import question
 
 
 def extract_video(path: str, out_dir: str, size: str, quality: int) -> int:

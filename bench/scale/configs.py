@@ -16,15 +16,15 @@ from pathlib import Path
 
 from rich.console import Console
 
-import pipeline.frame_store as frame_store_stage
+import grm.pipeline.frames as frame_store_stage
 from bench.pairs import CONFIG, pyav_decode_encode
 from bench.scale.authors import extract_video, write_authors_records
 from bench.scale.memory import TreeSampler, driver_peak_rss
 from grm.contracts import EPISODES
 from grm.corpus import Corpus
 from grm.executor import LocalExecutor
-from pipeline.frame_store import build_frames, referenced_frames
-from pipeline.pairs.stage import build_pairs
+from grm.pipeline.frames import build_frames, referenced_frames
+from grm.pipeline.pairs.stage import build_pairs
 
 ROOT = Path(__file__).resolve().parents[2]
 

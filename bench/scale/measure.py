@@ -16,9 +16,9 @@ from bench.scale.configs import run_config
 from bench.scale.source import labelled_raw_source
 from grm.contracts import EPISODES, FRAME_INDEX, FRAMES, PAIRS
 from grm.corpus import Corpus
-from pipeline.frame_store import referenced_frames
-from pipeline.keyframes import build_keyframes
-from pipeline.sample import build_states
+from grm.pipeline.frames import referenced_frames
+from grm.pipeline.keyframes import build_keyframes
+from grm.pipeline.sample import build_states
 from tests.corpus_builders import synthetic_corpus
 
 EXECUTORS = (("local", 1), ("local", 2), ("ray", 1), ("ray", 2))

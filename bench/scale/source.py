@@ -14,10 +14,10 @@ from rich.console import Console
 
 from grm.authors_format import keyframe_segments_json
 from grm.corpus import Corpus
-from pipeline.ingest.run import IngestOptions, ingest
-from pipeline.ingest.source import SourceSpec
-from pipeline.keyframes import build_keyframes
-from pipeline.sample import build_states
+from grm.pipeline.ingest.run import IngestOptions, ingest
+from grm.pipeline.ingest.source import SourceSpec
+from grm.pipeline.keyframes import build_keyframes
+from grm.pipeline.sample import build_states
 from tests.builders import write_video
 
 CAMERAS = (("cam_high", "top"), ("cam_left_wrist", "left_wrist"), ("cam_right_wrist", "right_wrist"))

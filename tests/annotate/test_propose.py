@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from annotate.propose import (
+from grm.annotate.propose import (
     Boundary,
     gripper_transitions,
     match_boundaries,
@@ -12,15 +12,15 @@ from annotate.propose import (
     speed_minima,
     visual_changes,
 )
-from annotate.signals import EpisodeSignals, episode_signals, signal_columns
-from annotate.workflow import evaluate_proposals, propose_all
+from grm.annotate.signals import EpisodeSignals, episode_signals, signal_columns
+from grm.annotate.workflow import evaluate_proposals, propose_all
 from grm.annotations import AnnotationStore
 from grm.contracts import EPISODES
 from grm.corpus import Corpus
-from pipeline.datagen.metaworld.config import MetaworldConfig
-from pipeline.datagen.metaworld.generate import generate
-from pipeline.ingest.catalog import load_catalog
-from pipeline.ingest.run import IngestOptions, ingest
+from grm.pipeline.datagen.metaworld.config import MetaworldConfig
+from grm.pipeline.datagen.metaworld.generate import generate
+from grm.pipeline.ingest.catalog import load_catalog
+from grm.pipeline.ingest.run import IngestOptions, ingest
 
 
 def test_gripper_closing_and_opening_are_found_where_they_cross_half_way():

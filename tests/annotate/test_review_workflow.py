@@ -7,19 +7,19 @@ import pytest
 import rerun.chunk as rc
 from typer.testing import CliRunner
 
-from annotate.review import progress_curve
-from annotate.workflow import export_accepted, import_dataset_keyframes, import_keyframes_file
+from grm.annotate.review import progress_curve
+from grm.annotate.workflow import export_accepted, import_dataset_keyframes, import_keyframes_file
 from grm.annotations import AnnotationError, AnnotationStore
 from grm.cli import app
 from grm.contracts import KEYFRAMES
 from grm.corpus import Corpus
-from pipeline.frame_store import build_frames
-from pipeline.ingest.run import IngestOptions, ingest
-from pipeline.ingest.source import SourceSpec
-from pipeline.keyframes import build_keyframes
-from pipeline.pairs.config import PairConfig
-from pipeline.pairs.stage import build_pairs
-from pipeline.sample import build_states
+from grm.pipeline.frames import build_frames
+from grm.pipeline.ingest.run import IngestOptions, ingest
+from grm.pipeline.ingest.source import SourceSpec
+from grm.pipeline.keyframes import build_keyframes
+from grm.pipeline.pairs.config import PairConfig
+from grm.pipeline.pairs.stage import build_pairs
+from grm.pipeline.sample import build_states
 from tests.builders import build_raw
 
 runner = CliRunner()

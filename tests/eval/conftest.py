@@ -2,12 +2,12 @@
 
 import pytest
 
+from grm.models.compact import CompactConfig
+from grm.models.hop_model import load_hop_model
 from grm.splits import SplitFractions
+from grm.train.compact import train_compact
+from grm.train.loop import TrainArgs
 from tests.corpus_builders import labelled_raw_corpus
-from train.compact.model import CompactConfig
-from train.compact.train import train_compact
-from train.hop_model import load_hop_model
-from train.loop import TrainArgs
 
 
 @pytest.fixture(scope="session")

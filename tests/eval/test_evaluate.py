@@ -7,11 +7,11 @@ import pytest
 import rerun.chunk as rc
 from typer.testing import CliRunner
 
-from eval.baselines import BASELINES
-from eval.evaluate import EvalConfig, aggregate_voc, evaluate
-from eval.perspectives import PERSPECTIVES
-from eval.report import write_report
 from grm.cli import app
+from grm.eval.baselines import BASELINES
+from grm.eval.evaluate import EvalConfig, aggregate_voc, evaluate
+from grm.eval.perspectives import PERSPECTIVES
+from grm.eval.report import write_report
 
 
 @pytest.fixture(scope="module")

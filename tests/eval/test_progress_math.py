@@ -5,9 +5,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from eval.frame_choice import evaluation_frames
-from eval.metrics import voc
-from eval.semantic_trap import TrapConfig, potential, run_semantic_trap
+from grm.eval.frame_choice import evaluation_frames
+from grm.eval.metrics import voc
+from grm.eval.semantic_trap import TrapConfig, potential, run_semantic_trap
 from grm.fusion import (
     backward_progress,
     consistent_progress,

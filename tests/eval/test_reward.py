@@ -4,10 +4,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import pipeline.datagen.metaworld  # noqa: F401  (sets MUJOCO_GL=egl before MuJoCo loads)
-from eval.evaluate import EvalConfig, held_out_cases
-from eval.perspectives import load_episode_frames, predict_hops, progress_curves
-from eval.reward import GRMReward, GRMRewardVectorWrapper, GRMRewardWrapper, RewardConfig
+import grm.pipeline.datagen.metaworld  # noqa: F401  (sets MUJOCO_GL=egl before MuJoCo loads)
+from grm.eval.evaluate import EvalConfig, held_out_cases
+from grm.eval.perspectives import load_episode_frames, predict_hops, progress_curves
+from grm.reward.online import GRMReward, GRMRewardVectorWrapper, GRMRewardWrapper, RewardConfig
 from grm.shaping import grm_reward, naive_reward
 
 
@@ -89,7 +89,7 @@ def test_bad_observations_are_named(episodes):
 @pytest.fixture
 def metaworld_env():
     """Metaworld environments with a 32 px camera rig (the process's cached scenes: no extra EGL contexts)."""
-    from pipeline.datagen.metaworld.rollout import scene_for
+    from grm.pipeline.datagen.metaworld.rollout import scene_for
 
     originals = {}  # the cached scenes serve other tests too: leave them as found
 

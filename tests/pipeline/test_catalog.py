@@ -4,8 +4,8 @@ import textwrap
 
 import pytest
 
+from grm.pipeline.ingest.catalog import CatalogError, load_catalog
 from grm.splits import SplitFractions
-from pipeline.ingest.catalog import CatalogError, load_catalog
 from tests.builders import CATALOGS, FIXTURE, requires_fixture
 
 

@@ -6,17 +6,17 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-import pipeline.datagen.metaworld.generate as generate_module
-import pipeline.datagen.metaworld.staging as staging_module
+import grm.pipeline.datagen.metaworld.generate as generate_module
+import grm.pipeline.datagen.metaworld.staging as staging_module
 from grm.contracts import EPISODE_SIDECAR, EPISODES, SIDECAR_PATH
 from grm.corpus import Corpus
-from grm.frames import FrameReader
-from pipeline.datagen.metaworld.config import MetaworldConfig
-from pipeline.datagen.metaworld.generate import DatagenError, generate
-from pipeline.datagen.metaworld.rollout import plan_episodes, rollout
-from pipeline.datagen.metaworld.tasks import TASKS
-from pipeline.ingest.run import IngestOptions, ingest
-from pipeline.ingest.source import SourceSpec
+from grm.pipeline.datagen.metaworld.config import MetaworldConfig
+from grm.pipeline.datagen.metaworld.generate import DatagenError, generate
+from grm.pipeline.datagen.metaworld.rollout import plan_episodes, rollout
+from grm.pipeline.datagen.metaworld.tasks import TASKS
+from grm.pipeline.ingest.run import IngestOptions, ingest
+from grm.pipeline.ingest.source import SourceSpec
+from grm.video import FrameReader
 
 CONFIG = MetaworldConfig(tasks=("pick-place-v3", "drawer-open-v3"), episodes_per_task=3, size=64, seed=7)
 

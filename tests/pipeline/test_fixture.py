@@ -8,7 +8,7 @@ from typer.testing import CliRunner
 from grm.cli import app
 from grm.contracts import EPISODES
 from grm.corpus import Corpus
-from grm.frames import FrameReader
+from grm.video import FrameReader
 from tests.builders import CATALOGS, FIXTURE, copy_tree, corrupt_middle, requires_fixture
 
 pytestmark = requires_fixture

@@ -13,19 +13,19 @@ from grm.contracts import EPISODES, FRAME_INDEX, FRAMES, PAIRS
 from grm.corpus import Corpus
 from grm.executor import LocalExecutor
 from grm.frame_store import FrameStore, decode_jpeg, target_size
-from grm.frames import FrameReader
+from grm.pipeline.export.authors import export_authors
+from grm.pipeline.export.hf import export_hf
+from grm.pipeline.frames import build_frames
+from grm.pipeline.ingest.catalog import load_catalog
+from grm.pipeline.ingest.run import IngestOptions, ingest
+from grm.pipeline.ingest.source import SourceSpec
+from grm.pipeline.keyframes import build_keyframes
+from grm.pipeline.pairs.config import PairConfig
+from grm.pipeline.pairs.stage import build_pairs
+from grm.pipeline.sample import build_states
+from grm.pipeline.stats.report import write_stats
 from grm.score_text import parse_score
-from pipeline.export.authors import export_authors
-from pipeline.export.hf import export_hf
-from pipeline.frame_store import build_frames
-from pipeline.ingest.catalog import load_catalog
-from pipeline.ingest.run import IngestOptions, ingest
-from pipeline.ingest.source import SourceSpec
-from pipeline.keyframes import build_keyframes
-from pipeline.pairs.config import PairConfig
-from pipeline.pairs.stage import build_pairs
-from pipeline.sample import build_states
-from pipeline.stats.report import write_stats
+from grm.video import FrameReader
 from tests.builders import CATALOGS, assert_shows, build_raw, requires_fixture
 
 

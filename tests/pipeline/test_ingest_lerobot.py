@@ -9,10 +9,10 @@ import pytest
 
 from grm.contracts import EPISODES
 from grm.corpus import Corpus
-from grm.frames import FrameReader, FrameReadError
-from pipeline.ingest.lerobot import lerobot_candidates
-from pipeline.ingest.run import IngestOptions, ingest
-from pipeline.ingest.source import SourceError, SourceSpec
+from grm.pipeline.ingest.lerobot import lerobot_candidates
+from grm.pipeline.ingest.run import IngestOptions, ingest
+from grm.pipeline.ingest.source import SourceError, SourceSpec
+from grm.video import FrameReader, FrameReadError
 from tests.builders import assert_shows, build_lerobot, reencode_shorter
 
 CAMERAS = ["observation.images.top", "observation.images.wrist", "observation.images.cam_side"]

@@ -5,13 +5,13 @@ import json
 import pyarrow.parquet as pq
 import pytest
 
-import pipeline.ingest.run as ingest_run
+import grm.pipeline.ingest.run as ingest_run
 from grm.contracts import EPISODES
 from grm.corpus import Corpus
 from grm.executor import LocalExecutor
-from grm.frames import FrameReader
-from pipeline.ingest.run import IngestOptions, ingest
-from pipeline.ingest.source import SourceError, SourceSpec
+from grm.pipeline.ingest.run import IngestOptions, ingest
+from grm.pipeline.ingest.source import SourceError, SourceSpec
+from grm.video import FrameReader
 from tests.builders import assert_shows, build_raw, pattern, write_empty_video, write_video
 
 VIEWS = {"cam_high": "top", "cam_left_wrist": "left_wrist"}

@@ -3,9 +3,9 @@
 import pytest
 
 from grm.contracts import KEYFRAMES, STATES
+from grm.pipeline.keyframes import KeyframeError, build_keyframes, keyframes_from_segments
+from grm.pipeline.sample import build_states, parse_chunk_sizes
 from grm.stages import StaleInputError
-from pipeline.keyframes import KeyframeError, build_keyframes, keyframes_from_segments
-from pipeline.sample import build_states, parse_chunk_sizes
 from tests.corpus_builders import episode_row, segments, synthetic_corpus
 
 

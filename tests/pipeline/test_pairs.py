@@ -10,15 +10,15 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-import pipeline.pairs.stage as pairs_stage
+import grm.pipeline.pairs.stage as pairs_stage
 from grm.contracts import PAIR_EPISODES, PAIRS
 from grm.executor import LocalExecutor
 from grm.hops import apply_hop, hop_label
+from grm.pipeline.keyframes import build_keyframes
+from grm.pipeline.pairs.config import PairConfig
+from grm.pipeline.pairs.stage import apportion, build_pairs
+from grm.pipeline.sample import build_states
 from grm.stages import StaleInputError
-from pipeline.keyframes import build_keyframes
-from pipeline.pairs.config import PairConfig
-from pipeline.pairs.stage import apportion, build_pairs
-from pipeline.sample import build_states
 from tests.corpus_builders import episode_row, segments, synthetic_corpus
 
 
@@ -132,8 +132,8 @@ def test_shards_are_byte_identical_across_runs_workers_and_hash_seeds(tmp_path, 
         results.append([p.read_bytes() for p in corpus.shard_paths(PAIRS)])
     assert len(results[0]) == 3 and results[0] == results[1]
     script = (
-        "import sys; from grm.corpus import Corpus; from pipeline.pairs.config import PairConfig; "
-        "import pipeline.pairs.stage as s; s.SHARD_ROWS = 250; "
+        "import sys; from grm.corpus import Corpus; from grm.pipeline.pairs.config import PairConfig; "
+        "import grm.pipeline.pairs.stage as s; s.SHARD_ROWS = 250; "
         "s.build_pairs(Corpus(sys.argv[1]), PairConfig(pairs_per_episode=100, view_dropout=0.3, seed=7))"
     )
     for seed in ("1", "2"):
@@ -180,7 +180,7 @@ def test_changed_sampling_makes_pairs_stale(tmp_path):
     corpus = sampled_corpus(tmp_path, [long_episode()])
     build_pairs(corpus, PairConfig(pairs_per_episode=10))
     build_states(corpus, 40)
-    from pipeline.frame_store import build_frames
+    from grm.pipeline.frames import build_frames
 
     with pytest.raises(StaleInputError, match="the pairs output is out of date"):
         build_frames(corpus)

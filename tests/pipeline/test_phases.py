@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pipeline.datagen.metaworld.phases import (
+from grm.pipeline.datagen.metaworld.phases import (
     DEBOUNCE_FRAMES,
     MIN_PHASE_FRAMES,
     PARTIAL_MIN_PROGRESS,

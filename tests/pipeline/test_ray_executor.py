@@ -12,21 +12,21 @@ import pytest
 import ray
 from typer.testing import CliRunner
 
-import pipeline.frame_store as frame_store
-import pipeline.pairs.stage as pairs_stage
-import pipeline.sample as sample
+import grm.pipeline.frames as frame_store
+import grm.pipeline.pairs.stage as pairs_stage
+import grm.pipeline.sample as sample
 from grm.cli import app
 from grm.contracts import EPISODES, PAIR_EPISODES, PAIRS
 from grm.corpus import Corpus
 from grm.executor import LocalExecutor
+from grm.pipeline.frames import build_frames
+from grm.pipeline.ingest.run import IngestOptions, ingest
+from grm.pipeline.ingest.source import SourceSpec
+from grm.pipeline.keyframes import build_keyframes
+from grm.pipeline.pairs.config import PairConfig
+from grm.pipeline.pairs.stage import build_pairs
+from grm.pipeline.sample import build_states
 from grm.ray_executor import RayExecutor
-from pipeline.frame_store import build_frames
-from pipeline.ingest.run import IngestOptions, ingest
-from pipeline.ingest.source import SourceSpec
-from pipeline.keyframes import build_keyframes
-from pipeline.pairs.config import PairConfig
-from pipeline.pairs.stage import build_pairs
-from pipeline.sample import build_states
 from tests.builders import build_raw, corrupt_middle
 
 PAIR_CONFIG = PairConfig(pairs_per_episode=30, view_dropout=0.3, context_dropout=0.2, view_permutations=2, seed=3)
@@ -143,10 +143,10 @@ def test_a_killed_worker_is_retried_and_nothing_is_lost_or_duplicated(tmp_path, 
 
 DRIVER_DIES_AFTER_TWO_TASKS = """
 import os, signal, sys
-import pipeline.pairs.stage as stage
+import grm.pipeline.pairs.stage as stage
 from grm.corpus import Corpus
 from grm.ray_executor import RayExecutor
-from pipeline.pairs.config import PairConfig
+from grm.pipeline.pairs.config import PairConfig
 
 class DiesAfterTwoTasks(RayExecutor):
     def run(self, fn, arg_tuples):

@@ -4,9 +4,9 @@ import numpy as np
 
 from grm.contracts import EPISODES
 from grm.corpus import Corpus
-from grm.frames import FrameReader
-from pipeline.ingest.catalog import load_catalog
-from pipeline.ingest.run import IngestOptions, ingest
+from grm.pipeline.ingest.catalog import load_catalog
+from grm.pipeline.ingest.run import IngestOptions, ingest
+from grm.video import FrameReader
 from tests.builders import CATALOGS, assert_shows, build_lerobot
 
 STRING = {"dtype": "string", "shape": (1,), "names": None}

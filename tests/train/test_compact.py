@@ -6,16 +6,17 @@ import torch
 from typer.testing import CliRunner
 
 from grm.cli import app
+from grm.models.compact import CompactConfig, CompactGRM
+from grm.models.hop_model import load_hop_model
+from grm.models.samples import PairSample
+from grm.train import loop
+from grm.train.adapt import AdaptArgs, adapt, corpus_demonstration, folder_demonstration
+from grm.train.compact import train_compact
+from grm.train.data import PairStream, make_loader
+from grm.train.loop import TrainArgs
+from grm.train.run_dir import RunError, latest_checkpoint, read_metrics
+from grm.vocabulary import ROLES
 from tests.corpus_builders import labelled_raw_corpus
-from train import loop
-from train.adapt import AdaptArgs, adapt, corpus_demonstration, folder_demonstration
-from train.compact.model import CompactConfig, CompactGRM
-from train.compact.train import train_compact
-from train.data import PairStream, make_loader
-from train.hop_model import load_hop_model
-from train.loop import TrainArgs
-from train.run_dir import RunError, latest_checkpoint, read_metrics
-from train.samples import ROLES, PairSample
 
 CONFIG = CompactConfig(image_size=32, width=32, layers=1, heads=2)
 

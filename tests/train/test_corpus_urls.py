@@ -14,12 +14,12 @@ from grm.cli import app
 from grm.contracts import PAIRS
 from grm.corpus import MissingFilesystemError, open_corpus
 from grm.frame_store import FrameStore
+from grm.pipeline.pairs import stage as pairs_stage
 from grm.splits import SplitFractions
-from pipeline.pairs import stage as pairs_stage
+from grm.train.data import PairStream, corpus_fingerprint
+from grm.train.run_dir import read_metrics
+from grm.vocabulary import ROLES
 from tests.corpus_builders import labelled_raw_corpus
-from train.data import PairStream, corpus_fingerprint
-from train.run_dir import read_metrics
-from train.samples import ROLES
 
 MEMORY_ROOT = "/grm-url-corpus"
 

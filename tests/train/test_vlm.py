@@ -7,15 +7,16 @@ from accelerate.commands.config.config_args import load_config_from_file
 from typer.testing import CliRunner
 
 from grm.cli import app
+from grm.models.hop_model import load_hop_model
+from grm.models.samples import PairSample
+from grm.models.vlm.grammar import ANSWERS
+from grm.models.vlm.model import VlmGRM
+from grm.models.vlm.prompt import hop_messages
+from grm.models.vlm.tiny import write_tiny_checkpoint
 from grm.score_text import parse_score
+from grm.train.vlm import VlmTrainOptions, parameter_groups, prepare_model
+from grm.vocabulary import ROLES
 from tests.corpus_builders import labelled_raw_corpus
-from train.hop_model import load_hop_model
-from train.samples import ROLES, PairSample
-from train.vlm.grammar import ANSWERS
-from train.vlm.model import VlmGRM
-from train.vlm.prompt import hop_messages
-from train.vlm.tiny import write_tiny_checkpoint
-from train.vlm.train import VlmTrainOptions, parameter_groups, prepare_model
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[2]
 
@@ -118,7 +119,7 @@ def test_a_vlm_run_from_the_command_line_loads_back_and_predicts(checkpoint, tmp
      ("fsdp_multinode.yaml", "FSDP", 2), ("deepspeed_zero3_multinode.yaml", "DEEPSPEED", 2)],
 )  # fmt: skip
 def test_shipped_accelerate_configs_parse(name, kind, machines):
-    config = load_config_from_file(str(ROOT / "train" / "configs" / name))
+    config = load_config_from_file(str(ROOT / "grm" / "train" / "configs" / name))
     assert config.distributed_type.value == kind and config.mixed_precision == "bf16"
     assert config.num_machines == machines and config.num_processes == 8 * machines  # 8 GPUs a machine, all counted
     if machines > 1:  # each node passes its own --machine_rank; all meet at the rank-0 node

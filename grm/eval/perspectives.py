@@ -1,0 +1,129 @@
+"""Batched multi-perspective progress of whole episodes: every hop of every episode in as few model calls as possible.
+
+For T evaluation frames an episode needs 3T - 1 hops: incremental H(s_{t-1}, s_t),
+forward H(s_init, s_t) and backward H(s_goal, s_t). They are predicted together,
+for many episodes at once, then turned into curves with grm/fusion.py.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from grm.frame_store import target_size
+from grm.fusion import (
+    PAPER_LIBERO_ALPHA,
+    backward_progress,
+    consistent_progress,
+    forward_progress,
+    fused_progress,
+    incremental_progress,
+)
+from grm.models.hop_model import HopModel
+from grm.models.samples import PairSample, Pictures, hop_sample
+from grm.video import FrameReader, probe_video
+
+PERSPECTIVES = ("incremental", "forward", "backward", "fused", "fused+consistency")
+
+
+@dataclass
+class EpisodeFrames:
+    """The pictures an evaluation looks at: the episode's frames at `frames`, its init and its goal."""
+
+    episode: dict[str, Any]
+    frames: list[int]  # evaluation frames, in time order
+    pictures: dict[str, np.ndarray]  # view -> (T, H, W, 3)
+    init: Pictures  # s_init
+    goal: Pictures | None  # s_goal; None: no goal (context-dropout models)
+
+    def at(self, frames: list[int]) -> EpisodeFrames:
+        """The same episode looked at `frames` only (in that order), from pictures already read."""
+        index = {f: i for i, f in enumerate(self.frames)}
+        rows = [index[f] for f in frames]
+        return EpisodeFrames(self.episode, list(frames), {v: p[rows] for v, p in self.pictures.items()}, self.init,
+                             self.goal)  # fmt: skip
+
+
+def picture_size(episode: dict[str, Any], image_size: int | None) -> tuple[int, int]:
+    if image_size is not None:
+        return image_size, image_size
+    probe = probe_video(episode["videos"][0]["path"])
+    return target_size(probe.height, probe.width, "256")
+
+
+def load_episode_frames(
+    episode: dict[str, Any], frames: list[int], image_size: int | None, init_frame: int = 0,
+    goal_frame: int | None = None, goal_pictures: dict[str, np.ndarray] | None = None, no_goal: bool = False,
+) -> EpisodeFrames:  # fmt: skip
+    """Read the frames once per view; the goal is the episode's last frame unless given (a frame or pictures)."""
+    goal_frame = episode["n_frames"] - 1 if goal_frame is None else goal_frame
+    wanted = sorted({*frames, init_frame, goal_frame})
+    read = FrameReader(episode).read(wanted, picture_size(episode, image_size))
+    index = {f: i for i, f in enumerate(wanted)}
+    views = episode["views"]
+    goal = None if no_goal else goal_pictures or {v: read[v][index[goal_frame]] for v in views}
+    return EpisodeFrames(
+        episode=episode,
+        frames=list(frames),
+        pictures={v: read[v][[index[f] for f in frames]] for v in views},
+        init={v: read[v][index[init_frame]] for v in views},
+        goal=goal,
+    )
+
+
+def perspective_samples(ep: EpisodeFrames) -> list[PairSample]:
+    """Incremental (t-1 -> t), forward (init -> t) and backward (goal -> t) samples, in that order."""
+    at = [{v: ep.pictures[v][t] for v in ep.pictures} for t in range(len(ep.frames))]
+    goal = ep.goal or ep.init
+    task, views = ep.episode["task"], ep.episode["views"]
+    samples = [hop_sample(task, views, ep.init, ep.goal, at[t - 1], at[t]) for t in range(1, len(at))]
+    samples += [hop_sample(task, views, ep.init, ep.goal, ep.init, at[t]) for t in range(len(at))]
+    samples += [hop_sample(task, views, ep.init, ep.goal, goal, at[t]) for t in range(len(at))]
+    return samples
+
+
+@dataclass
+class Hops:
+    incremental: np.ndarray  # (T - 1,)
+    forward: np.ndarray  # (T,)
+    backward: np.ndarray  # (T,)
+
+
+def predict_hops(model: HopModel, episodes: list[EpisodeFrames], batch_size: int | None = None) -> list[Hops]:
+    """All 3T - 1 hops of every episode through one batched prediction."""
+    samples, spans = [], []
+    for ep in episodes:
+        made = perspective_samples(ep)
+        spans.append((len(samples), len(ep.frames)))
+        samples.extend(made)
+    predicted = model.predict(samples, batch_size=batch_size)
+    out = []
+    for start, t in spans:
+        chunk = predicted[start : start + 3 * t - 1]
+        out.append(Hops(chunk[: t - 1], chunk[t - 1 : 2 * t - 1], chunk[2 * t - 1 :]))
+    return out
+
+
+@dataclass
+class Curves:
+    frames: list[int]
+    hops: Hops
+    progress: dict[str, np.ndarray]  # perspective -> (T,)
+    weights: np.ndarray  # consistency weight w_t
+
+
+def progress_curves(frames: list[int], hops: Hops, alpha: float = PAPER_LIBERO_ALPHA, eps: float = 1e-3,
+                    no_goal: bool = False) -> Curves:  # fmt: skip
+    """Every perspective's curve; without a goal, backward (and what needs it) falls back to forward."""
+    backward = hops.forward if no_goal else hops.backward
+    consistent, weights = consistent_progress(hops.incremental, hops.forward, backward, alpha, eps)
+    progress = {
+        "incremental": incremental_progress(hops.incremental),
+        "forward": forward_progress(hops.forward),
+        "backward": backward_progress(backward) if not no_goal else forward_progress(hops.forward),
+        "fused": fused_progress(hops.incremental, hops.forward, backward),
+        "fused+consistency": consistent,
+    }
+    return Curves(list(frames), hops, progress, weights)

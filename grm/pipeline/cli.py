@@ -1,0 +1,41 @@
+"""The pipeline's commands, mounted on the root `grm` app."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from grm.console import console, exit_on
+from grm.contracts import EPISODES, ContractError
+from grm.corpus import Corpus
+from grm.pipeline import reports_cli, stages_cli
+from grm.pipeline.datagen.cli import datagen_app
+from grm.pipeline.ingest.cli import ingest_app
+from grm.pipeline.summary import print_stages, print_summary, stage_summary, summarize
+
+
+def summary(
+    corpus: Annotated[Path, typer.Option("--corpus", "-c", help="Corpus directory.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON instead of tables.")] = False,
+) -> None:
+    """Show what a corpus holds: episodes, frames and hours per source, splits, outcomes, tasks, quarantine."""
+    with exit_on(FileNotFoundError, ContractError):
+        table = Corpus(corpus).read(EPISODES)
+    result = summarize(table)
+    stages = stage_summary(Corpus(corpus))
+    if as_json:
+        typer.echo(json.dumps(result | {"stages": stages}, indent=2))
+    else:
+        print_summary(result, console, f"Corpus {corpus}")
+        print_stages(stages, console)
+
+
+def register(app: typer.Typer) -> None:
+    app.add_typer(datagen_app, name="datagen")
+    app.add_typer(ingest_app, name="ingest")
+    stages_cli.register(app)
+    reports_cli.register(app)
+    app.command("summary")(summary)

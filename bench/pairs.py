@@ -26,7 +26,7 @@ from grm.contracts import EPISODES, FRAMES, STATES
 from grm.corpus import Corpus
 from grm.executor import LocalExecutor
 from grm.frame_store import encode_jpeg, target_size
-from grm.pipeline.frames import build_frames, referenced_frames
+from grm.pipeline.frames import FramesConfig, build_frames, referenced_frames
 from grm.pipeline.ingest.catalog import load_catalog
 from grm.pipeline.ingest.run import IngestOptions, ingest
 from grm.pipeline.keyframes import build_keyframes
@@ -102,7 +102,7 @@ def bench_frames(console: Console) -> None:
         episodes = {e["episode_id"]: e for e in corpus.read(EPISODES).to_pylist()}
         wanted = referenced_frames(corpus)
         start = time.perf_counter()
-        build_frames(corpus, size="256", quality=90)
+        build_frames(corpus, FramesConfig("256", 90))
         stage_s = time.perf_counter() - start
         stored = sum(1 for _ in corpus.read_shards(FRAMES, ["frame"]).column("frame"))
         start = time.perf_counter()

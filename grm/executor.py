@@ -12,7 +12,11 @@ import multiprocessing
 import os
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Any, Protocol
+
+from grm.cli_options import option
 
 EXECUTORS = ("local", "ray")
 
@@ -62,16 +66,39 @@ class LocalExecutor:
         pass
 
 
-def make_executor(
-    kind: str = "local", workers: int = 0, ray_address: str | None = None, cpus_per_task: float = 1.0
-) -> Executor:
-    """The executor a command line asks for; `workers` 0 = one per CPU core (local, or a local Ray instance)."""
-    if kind == "local":
-        if ray_address is not None:
+@dataclass(frozen=True)
+class ExecutorSpec:
+    """Where a stage's tasks run: `--executor`, `--workers`, `--ray-address`, `--cpus-per-task` of every stage."""
+
+    kind: str = option(
+        "local", flag="--executor", help="local: worker processes here; ray: Ray tasks (see --ray-address)."
+    )
+    workers: int = option(0, min=0, help="Worker processes (or local Ray CPUs); 0 = one per CPU core.")
+    ray_address: str | None = option(
+        None,
+        help="Ray cluster to run on (auto, HOST:6379 or ray://HOST:10001); every node must see the corpus and "
+        "sources at the same paths. Without it, --executor ray starts a local Ray instance of --workers CPUs.",
+    )
+    cpus_per_task: float = option(1.0, min=0.01, help="CPUs Ray reserves for each task.")
+
+    def __post_init__(self):
+        if self.kind not in EXECUTORS:
+            raise ValueError(f"--executor must be one of {EXECUTORS}, got {self.kind!r}")
+        if self.kind == "local" and self.ray_address is not None:
             raise ValueError("--ray-address needs --executor ray")
-        return LocalExecutor(workers or default_workers())
-    if kind == "ray":
+
+    def make(self) -> Executor:
+        """The executor; `workers` 0 = one per CPU core (local, or a local Ray instance)."""
+        if self.kind == "local":
+            return LocalExecutor(self.workers or default_workers())
         from grm.ray_executor import RayExecutor
 
-        return RayExecutor(address=ray_address, num_cpus=workers or None, cpus_per_task=cpus_per_task)
-    raise ValueError(f"--executor must be one of {EXECUTORS}, got {kind!r}")
+        return RayExecutor(address=self.ray_address, num_cpus=self.workers or None, cpus_per_task=self.cpus_per_task)
+
+    @contextmanager
+    def open(self) -> Iterator[Executor]:
+        executor = self.make()
+        try:
+            yield executor
+        finally:
+            executor.close()

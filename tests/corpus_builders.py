@@ -53,13 +53,13 @@ def labelled_raw_corpus(
     root: Path, episodes: int = 8, frames: int = 60, splits: SplitFractions | None = None
 ) -> Corpus:
     """A corpus of small written videos taken through every labelling stage (pairs and frames at 48 px)."""
-    from grm.pipeline.frames import build_frames
+    from grm.pipeline.frames import FramesConfig, build_frames
     from grm.pipeline.ingest.run import IngestOptions, ingest
     from grm.pipeline.ingest.source import SourceSpec
     from grm.pipeline.keyframes import build_keyframes
     from grm.pipeline.pairs.config import PairConfig
     from grm.pipeline.pairs.stage import build_pairs
-    from grm.pipeline.sample import build_states
+    from grm.pipeline.sample import ChunkSizes, SampleConfig, build_states
     from tests.builders import build_raw
 
     raw = build_raw(root / "raw", {f"episode_{i:03d}": frames + 5 * i for i in range(episodes)}, progress_visible=True)
@@ -68,7 +68,7 @@ def labelled_raw_corpus(
     spec = SourceSpec(name="cups", format="raw_video", root=raw, views=views, outcome="success")
     ingest(corpus, [spec], IngestOptions(splits=splits or SplitFractions(val=0.25, test=0.0)))
     build_keyframes(corpus)
-    build_states(corpus, chunk_size=4)
+    build_states(corpus, SampleConfig(ChunkSizes(4)))
     build_pairs(corpus, PairConfig(pairs_per_episode=40, view_dropout=0.2, context_dropout=0.2))
-    build_frames(corpus, size="48")
+    build_frames(corpus, FramesConfig(size="48"))
     return corpus

@@ -23,7 +23,7 @@ from bench.scale.memory import TreeSampler, driver_peak_rss
 from grm.contracts import EPISODES
 from grm.corpus import Corpus
 from grm.executor import LocalExecutor
-from grm.pipeline.frames import build_frames, referenced_frames
+from grm.pipeline.frames import FramesConfig, build_frames, referenced_frames
 from grm.pipeline.pairs.stage import build_pairs
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -39,7 +39,7 @@ def job_pairs(spec: dict, executor) -> Callable[[], object]:
 
 def job_frames(spec: dict, executor) -> Callable[[], object]:
     frame_store_stage.FRAMES_PER_SHARD = spec["frames_per_shard"]  # tasks are planned in the driver
-    return lambda: build_frames(Corpus(spec["corpus"]), size=spec["size"], quality=spec["quality"], executor=executor)
+    return lambda: build_frames(Corpus(spec["corpus"]), FramesConfig(spec["size"], spec["quality"]), executor)
 
 
 def job_limit(spec: dict, executor) -> Callable[[], object]:

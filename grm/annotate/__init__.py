@@ -1,1 +1,1 @@
-"""Keyframe proposals, the annotation store and review in Rerun (issue: annotation)."""
+"""Keyframe proposals, their review in Rerun and the annotation commands (the store is grm/annotations.py)."""

@@ -13,6 +13,7 @@ import typer
 from rich.table import Table
 
 from grm.annotations import AnnotationError, AnnotationStore
+from grm.cli_options import CorpusOpt
 from grm.console import console, exit_on
 from grm.contracts import ContractError
 from grm.corpus import Corpus
@@ -22,7 +23,6 @@ annotate_app = typer.Typer(
     help="Sub-task keyframes: propose them, review them in Rerun, accept, correct or reject them. "
     "Every decision is kept (CORPUS/annotations.sqlite); `grm keyframes` uses the accepted ones first."
 )
-CorpusOpt = Annotated[Path, typer.Option("--corpus", "-c", help="Corpus directory.")]
 EpisodeArg = Annotated[str, typer.Argument(help="Episode id, e.g. robo-dopamine-example:episode_001.")]
 AuthorOpt = Annotated[str | None, typer.Option(help="Who decides [default: $GRM_AUTHOR, else your user name].")]
 NoteOpt = Annotated[str, typer.Option(help="Why (kept with the decision).")]

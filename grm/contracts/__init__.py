@@ -1,4 +1,4 @@
-"""Arrow schemas and row rules of the corpus tables (see DESIGN.md for the data flow)."""
+"""Arrow schemas and row rules of the corpus tables (every column: docs/corpus.md)."""
 
 from grm.contracts.dataset_sidecar import EPISODE_SIDECAR, SIDECAR_PATH
 from grm.contracts.episodes import EPISODE_RECORDS, EPISODES

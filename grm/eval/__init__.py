@@ -1,1 +1,1 @@
-"""Progress prediction, VOC and judgment metrics, reports and the RL reward (issue: evaluation)."""
+"""Evaluation: batched progress of whole episodes, VOC and judgment metrics, reports, the semantic trap."""

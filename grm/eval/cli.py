@@ -8,10 +8,10 @@ from typing import Annotated, Any
 import typer
 from rich.table import Table
 
+from grm.cli_options import CorpusOpt
 from grm.console import console, exit_on
 
 eval_app = typer.Typer(help="Evaluate a trained GRM on held-out episodes (VOC, completion judgment, reports).")
-CorpusOpt = Annotated[Path, typer.Option("--corpus", "-c", help="Corpus with episodes, keyframes (and states).")]
 RunOpt = Annotated[Path, typer.Option(help="Trained run directory (or a folder a GRM was saved to).")]
 SplitOpt = Annotated[str, typer.Option(help="Which episodes: train, val or test.")]
 StrideOpt = Annotated[int, typer.Option(min=1, help="Dense sampling: every N-th frame (and the last).")]

@@ -18,25 +18,13 @@ import torch.nn.functional as F
 from safetensors.torch import load_file, save_file
 from torch import nn
 
+from grm.models.configs import CompactConfig
 from grm.models.hop_model import HopModel, write_model_kind
 from grm.models.samples import PairSample
 from grm.vocabulary import CANONICAL_VIEWS, ROLES
 
 WEIGHTS = "model.safetensors"
 CONFIG = "config.json"
-
-
-@dataclass(frozen=True)
-class CompactConfig:
-    image_size: int = 64
-    max_views: int = 4
-    width: int = 128
-    layers: int = 3
-    heads: int = 4
-    dropout: float = 0.1
-    task_buckets: int = 4096  # hashed words of the task text
-    classify_bins: int = 0  # > 0: also a classification head over this many hop bins
-    classify_weight: float = 0.5
 
 
 def hop_mse(predicted: torch.Tensor, target: torch.Tensor) -> torch.Tensor:

@@ -1,1 +1,1 @@
-"""Data pipeline stages: ingest sources into a corpus (later: keyframes, sampling, pairs, frames)."""
+"""The corpus stages (ingest, keyframes, sample, pairs, frames: each a Stage subclass), datagen, stats, exports."""

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 from typing import Annotated
 
 import typer
 
+from grm.cli_options import CorpusOpt
 from grm.console import console, exit_on
 from grm.contracts import EPISODES, ContractError
 from grm.corpus import Corpus
@@ -18,7 +18,7 @@ from grm.pipeline.summary import print_stages, print_summary, stage_summary, sum
 
 
 def summary(
-    corpus: Annotated[Path, typer.Option("--corpus", "-c", help="Corpus directory.")],
+    corpus: CorpusOpt,
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON instead of tables.")] = False,
 ) -> None:
     """Show what a corpus holds: episodes, frames and hours per source, splits, outcomes, tasks, quarantine."""

@@ -7,27 +7,23 @@ single row-group read (grm/frame_store/reader.py).
 
 from __future__ import annotations
 
-import shutil
 from collections import defaultdict
 from collections.abc import Iterator
-from pathlib import Path
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import pyarrow as pa
 import pyarrow.compute as pc
 
-from grm.console import progress_bar
+from grm.cli_options import option
 from grm.contracts import EPISODES, FRAME_INDEX, FRAMES, PAIRS
 from grm.corpus import Corpus
-from grm.executor import Executor, LocalExecutor
-from grm.fingerprint import fingerprint_file
+from grm.executor import Executor
 from grm.frame_store import check_size, encode_jpeg, target_size
-from grm.pipeline.resumable import Task, part_path, run_tasks
-from grm.stages import StageRun, publish_directory
+from grm.pipeline.stage import Stage, StageTask
 from grm.video import FrameReader, FrameReadError, probe_video
 from grm.video.decode import VideoDecodeError
 
-STAGE = "frames"
 FRAMES_PER_SHARD = 20_000  # per view, planned
 
 
@@ -47,27 +43,6 @@ def episode_frames(episode: dict[str, Any], frames: list[int], size: str, qualit
             columns["height"].append(h)
             columns["width"].append(w)
     return columns
-
-
-def frames_shard(work: list[tuple[dict, list[int]]], size: str, quality: int) -> Iterator[tuple[str, pa.Table]]:
-    """One resumable task: each episode's stored frames as soon as they are made, then how each episode went.
-
-    Streamed (see grm/pipeline/resumable.py): a worker holds one episode's JPEGs at a time, not its shard's.
-    """
-    index = []
-    for episode, frames in work:
-        try:
-            columns = episode_frames(episode, frames, size, quality)
-        except (FrameReadError, VideoDecodeError, ValueError) as exc:
-            index.append({"episode_id": episode["episode_id"], "status": "skipped", "error": str(exc), "frames": 0})
-            continue
-        index.append({"episode_id": episode["episode_id"], "status": "ok", "error": None, "frames": len(frames)})
-        yield "frames", FRAMES.validate(pa.table(columns, schema=FRAMES.schema), "frame shard")
-    if not any(row["status"] == "ok" for row in index):
-        yield "frames", FRAMES.schema.empty_table()
-    for row in index:
-        row.update(shard=None, row_group=None)  # known once the shard is published
-    yield "index", pa.Table.from_pylist(index, schema=FRAME_INDEX.schema)
 
 
 def referenced_frames(corpus: Corpus) -> dict[str, list[int]]:
@@ -101,38 +76,73 @@ def _batches(work: list[tuple[dict, list[int]]]) -> list[list[tuple[dict, list[i
     return [*batches, current] if current else batches
 
 
-def build_frames(corpus: Corpus, size: str = "256", quality: int = 90, executor: Executor | None = None) -> bool:
+@dataclass(frozen=True)
+class FramesConfig:
+    size: str = option("256", help="N: longer side at most N px (aspect kept); or HxW exactly.")
+    quality: int = option(90, min=1, max=100, help="JPEG quality, 1-100.")
+
+    def __post_init__(self):
+        check_size(self.size)
+        if not 1 <= self.quality <= 100:
+            raise ValueError(f"--quality must be in 1..100, got {self.quality}")
+
+    def params(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class FramesTask(StageTask):
+    counted = "work"
+    work: list[tuple[dict, list[int]]]  # (episodes row, the frames its pairs show)
+    config: FramesConfig
+
+
+class FramesStage(Stage):
+    name = "frames"
+    outputs = ("frames", "index")
+    collect = ("index",)
+    row_groups_by = {"frames": "episode_id"}
+    libraries = ("pyarrow", "av", "opencv-python-headless")
+
+    def plan(self) -> list[FramesTask]:
+        episodes = self.corpus.read(EPISODES)
+        rows = {e["episode_id"]: e for e in episodes.filter(pc.equal(episodes.column("status"), "ok")).to_pylist()}
+        work = [(rows[eid], frames) for eid, frames in referenced_frames(self.corpus).items()]
+        return [FramesTask(f"shard-{i:05d}", batch, self.config) for i, batch in enumerate(_batches(work))]
+
+    @staticmethod
+    def run_task(task: FramesTask) -> Iterator[tuple[str, pa.Table]]:
+        """Each episode's stored frames as soon as they are made, then how each episode went.
+
+        Streamed (see grm/pipeline/resumable.py): a worker holds one episode's JPEGs at a time, not its shard's.
+        """
+        index = []
+        for episode, frames in task.work:
+            try:
+                columns = episode_frames(episode, frames, task.config.size, task.config.quality)
+            except (FrameReadError, VideoDecodeError, ValueError) as exc:
+                index.append({"episode_id": episode["episode_id"], "status": "skipped", "error": str(exc), "frames": 0})
+                continue
+            index.append({"episode_id": episode["episode_id"], "status": "ok", "error": None, "frames": len(frames)})
+            yield "frames", FRAMES.validate(pa.table(columns, schema=FRAMES.schema), "frame shard")
+        if not any(row["status"] == "ok" for row in index):
+            yield "frames", FRAMES.schema.empty_table()
+        for row in index:
+            row.update(shard=None, row_group=None)  # known once the shard is published
+        yield "index", pa.Table.from_pylist(index, schema=FRAME_INDEX.schema)
+
+    def publish(self, tasks, parts, work_dir) -> dict[str, str]:
+        outputs = self.publish_shards(tasks, work_dir, "frames", FRAMES.filename)
+        index = []
+        for shard, part in zip(outputs, parts, strict=True):
+            stored = iter(range(len(part["index"])))
+            for row in part["index"].to_pylist():
+                ok = row["status"] == "ok" and row["frames"] > 0
+                index.append(row | {"shard": shard if ok else None, "row_group": next(stored) if ok else None})
+        table = pa.Table.from_pylist(index, schema=FRAME_INDEX.schema)
+        return outputs | {FRAME_INDEX.filename: self.corpus.write(FRAME_INDEX, table)}
+
+
+def build_frames(corpus: Corpus, config: FramesConfig | None = None, executor: Executor | None = None) -> bool:
     """Write `frames/` and `frame_index.parquet`; False when they were already current."""
-    check_size(size)
-    if not 1 <= quality <= 100:
-        raise ValueError(f"--quality must be in 1..100, got {quality}")
-    run = StageRun.plan(corpus, STAGE, {"size": size, "quality": quality}, "pyarrow", "av", "opencv-python-headless")
-    if run.is_done(corpus):
-        return False
-    episodes = corpus.read(EPISODES)
-    rows = {e["episode_id"]: e for e in episodes.filter(pc.equal(episodes.column("status"), "ok")).to_pylist()}
-    work = [(rows[eid], frames) for eid, frames in referenced_frames(corpus).items()]
-    tasks = [Task(f"shard-{i:05d}", (batch, size, quality), size=len(batch)) for i, batch in enumerate(_batches(work))]
-    folder = run.work_dir(corpus)
-    with progress_bar() as progress:
-        bar = progress.add_task("frames", total=len(work))
-        parts = run_tasks(
-            frames_shard, tasks, folder, executor or LocalExecutor(), ("frames", "index"),
-            lambda n: progress.advance(bar, n), row_groups_by={"frames": "episode_id"}, collect=("index",),
-        )  # fmt: skip
-    shards = folder / "publish"
-    shutil.rmtree(shards, ignore_errors=True)
-    shards.mkdir()
-    outputs, index = {}, []
-    for i, (task, part) in enumerate(zip(tasks, parts, strict=True)):
-        name = f"{FRAMES.filename}/part-{i:05d}.parquet"
-        part_path(folder, task, "frames").rename(shards / Path(name).name)
-        outputs[name] = fingerprint_file(shards / Path(name).name)
-        stored = iter(range(len(part["index"])))
-        for row in part["index"].to_pylist():
-            ok = row["status"] == "ok" and row["frames"] > 0
-            index.append(row | {"shard": name if ok else None, "row_group": next(stored) if ok else None})
-    publish_directory(shards, corpus.root / FRAMES.filename)
-    outputs[FRAME_INDEX.filename] = corpus.write(FRAME_INDEX, pa.Table.from_pylist(index, schema=FRAME_INDEX.schema))
-    run.record(corpus, outputs)
-    return True
+    return FramesStage(corpus, config or FramesConfig()).run(executor)

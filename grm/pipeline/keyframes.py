@@ -8,6 +8,7 @@ keyframes are an error for that episode, never silently repaired.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import pyarrow as pa
@@ -17,10 +18,10 @@ from grm.annotations import STORE_FILE, AnnotationError, AnnotationStore, Decisi
 from grm.contracts import EPISODES, KEYFRAMES
 from grm.corpus import Corpus
 from grm.fingerprint import fingerprint_json
+from grm.pipeline.stage import Stage, StageTask
 from grm.segments import KeyframeError, keyframes_from_segments
-from grm.stages import StageRun
 
-STAGE = "keyframes"
+EPISODES_PER_TASK = 5_000
 
 
 def episode_keyframes(episode: dict[str, Any], accepted: Decision | None = None) -> dict[str, Any]:
@@ -62,16 +63,52 @@ def accepted_annotations(corpus: Corpus) -> dict[str, Decision]:
         store.close()
 
 
+@dataclass(frozen=True)
+class KeyframesTask(StageTask):
+    counted = "episodes"
+    episodes: list[dict[str, Any]]  # usable episodes rows
+    accepted: dict[str, Decision]  # their accepted annotations, by episode id
+
+
+class KeyframesStage(Stage):
+    """No parameters: the episodes and the accepted annotations decide the output."""
+
+    name = "keyframes"
+    outputs = ("keyframes",)
+
+    def __init__(self, corpus: Corpus):
+        super().__init__(corpus)
+        self.accepted = accepted_annotations(corpus)
+
+    def params(self) -> dict[str, Any]:
+        return {}
+
+    def extra_inputs(self) -> dict[str, str]:
+        return {"annotations": fingerprint_json({e: [d.keyframes, d.names] for e, d in self.accepted.items()})}
+
+    def plan(self) -> list[KeyframesTask]:
+        episodes = self.corpus.read(EPISODES)
+        usable = episodes.filter(pc.equal(episodes.column("status"), "ok")).to_pylist()
+        step = EPISODES_PER_TASK
+        return [
+            KeyframesTask(f"batch-{i // step:06d}", batch, {e["episode_id"]: self.accepted[e["episode_id"]]
+                                                             for e in batch if e["episode_id"] in self.accepted})
+            for i in range(0, len(usable), step)
+            if (batch := usable[i : i + step])
+        ]  # fmt: skip
+
+    @staticmethod
+    def run_task(task: KeyframesTask) -> dict[str, pa.Table]:
+        rows = [episode_keyframes(e, task.accepted.get(e["episode_id"])) for e in task.episodes]
+        return {"keyframes": pa.Table.from_pylist(rows, schema=KEYFRAMES.schema)}
+
+    def publish(self, tasks, parts, work_dir) -> dict[str, str]:
+        tables = [part["keyframes"] for part in parts]
+        table = pa.concat_tables(tables) if tables else KEYFRAMES.schema.empty_table()
+        return {KEYFRAMES.filename: self.corpus.write(KEYFRAMES, table)}
+
+
 def build_keyframes(corpus: Corpus) -> tuple[pa.Table, bool]:
     """(keyframes table, whether it was rebuilt); a no-op when neither episodes nor accepted annotations changed."""
-    accepted = accepted_annotations(corpus)
-    annotations = fingerprint_json({e: [d.keyframes, d.names] for e, d in accepted.items()})
-    run = StageRun.plan(corpus, STAGE, {}, "pyarrow", extra_inputs={"annotations": annotations})
-    if run.is_done(corpus):
-        return corpus.read(KEYFRAMES), False
-    episodes = corpus.read(EPISODES)
-    usable = episodes.filter(pc.equal(episodes.column("status"), "ok"))
-    rows = [episode_keyframes(e, accepted.get(e["episode_id"])) for e in usable.to_pylist()]
-    table = pa.Table.from_pylist(rows, schema=KEYFRAMES.schema)
-    run.record(corpus, {KEYFRAMES.filename: corpus.write(KEYFRAMES, table)})
-    return table, True
+    rebuilt = KeyframesStage(corpus).run()
+    return corpus.read(KEYFRAMES), rebuilt

@@ -7,9 +7,10 @@ from typing import Annotated
 
 import typer
 
+from grm.cli_options import CorpusOpt
 from grm.console import console, exit_on
 from grm.corpus import Corpus
-from grm.pipeline.stages_cli import STAGE_ERRORS, CorpusOpt
+from grm.pipeline.stages_cli import STAGE_ERRORS
 
 export_app = typer.Typer(help="Export pairs with their images for other trainers.")
 OutOpt = Annotated[Path, typer.Option(help="Folder to write (empty, or an earlier export of the same kind).")]

@@ -2,20 +2,20 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import pyarrow as pa
 import pyarrow.compute as pc
 
-from grm.console import progress_bar
+from grm.cli_options import option
 from grm.contracts import EPISODES, KEYFRAMES, STATES
 from grm.corpus import Corpus
-from grm.executor import Executor, LocalExecutor
+from grm.executor import Executor
 from grm.hops import ROUNDING_MODES, points_per_segment, sample_state_frames
-from grm.pipeline.resumable import Task, run_tasks
-from grm.stages import StageRun
+from grm.pipeline.stage import Stage, StageTask
+from grm.vocabulary import check_choice
 
-STAGE = "sample"
 DEFAULT_CHUNK_SIZE = 20  # C, as the authors' command line
 EPISODES_PER_TASK = 5_000
 
@@ -50,64 +50,95 @@ def sample_episode(keyframes: dict[str, Any], chunk_size: int, rounding: str) ->
     return row | {"status": "ok", "error": None, "points_per_segment": m, "frames": frames, "segments": segments}
 
 
-def parse_chunk_sizes(values: list[str]) -> tuple[int, dict[str, int]]:
-    """`--chunk-size 20 --chunk-size metaworld=10` -> (default, per-source overrides)."""
-    default, per_source = DEFAULT_CHUNK_SIZE, {}
-    for value in values:
-        name, sep, size = value.rpartition("=")
-        if not size.isdigit() or int(size) < 1 or (sep and not name):
-            raise ValueError(f"--chunk-size takes C or SOURCE=C with C >= 1, got {value!r}")
-        if sep:
-            per_source[name] = int(size)
-        else:
-            default = int(size)
-    return default, per_source
+@dataclass(frozen=True)
+class ChunkSizes:
+    """C of eq. 1 for every source, with per-source overrides."""
+
+    default: int = DEFAULT_CHUNK_SIZE
+    per_source: tuple[tuple[str, int], ...] = ()
+
+    @classmethod
+    def parse(cls, values: list[str]) -> ChunkSizes:
+        """`--chunk-size 20 --chunk-size metaworld=10` -> default 20, metaworld 10."""
+        default, per_source = DEFAULT_CHUNK_SIZE, {}
+        for value in values:
+            name, sep, size = value.rpartition("=")
+            if not size.isdigit() or int(size) < 1 or (sep and not name):
+                raise ValueError(f"--chunk-size takes C or SOURCE=C with C >= 1, got {value!r}")
+            if sep:
+                per_source[name] = int(size)
+            else:
+                default = int(size)
+        return cls(default, tuple(sorted(per_source.items())))
+
+    def of(self, source: str) -> int:
+        return dict(self.per_source).get(source, self.default)
 
 
-def states_batch(keyframes: list[dict[str, Any]], chunk_sizes: list[int], rounding: str) -> dict[str, pa.Table]:
-    """One resumable task: the states rows of a batch of episodes."""
-    rows = [sample_episode(k, c, rounding) for k, c in zip(keyframes, chunk_sizes, strict=True)]
-    return {"states": pa.Table.from_pylist(rows, schema=STATES.schema)}
+@dataclass(frozen=True)
+class SampleConfig:
+    chunk_size: ChunkSizes = option(
+        ChunkSizes(),
+        flag="--chunk-size",
+        cli_type=list[str] | None,
+        parse=ChunkSizes.parse,
+        show=str(DEFAULT_CHUNK_SIZE),
+        help="C of eq. 1 (frames per sample point), or SOURCE=C for one source; repeatable.",
+    )
+    rounding: str = option("floor", help="floor (the paper's eq. 1) or round (the authors' code).")
+
+    def __post_init__(self):
+        check_choice(self.rounding, ROUNDING_MODES, "rounding")
+
+    def params(self) -> dict[str, Any]:
+        return {"chunk_size": self.chunk_size.default, "per_source": dict(self.chunk_size.per_source),
+                "rounding": self.rounding}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class SampleTask(StageTask):
+    counted = "keyframes"
+    keyframes: list[dict[str, Any]]  # keyframes rows of a batch of episodes
+    chunk_sizes: list[int]  # C of each
+    rounding: str
+
+
+class SampleStage(Stage):
+    name = "sample"
+    outputs = ("states",)
+
+    def plan(self) -> list[SampleTask]:
+        episodes = self.corpus.read(EPISODES)
+        source_of = dict(
+            zip(episodes.column("episode_id").to_pylist(), episodes.column("source").to_pylist(), strict=True)
+        )
+        sources = sorted(set(source_of.values()))
+        if unknown := sorted({name for name, _ in self.config.chunk_size.per_source} - set(sources)):
+            raise ValueError(f"--chunk-size for source(s) {unknown} not in the corpus ({sources})")
+        keyframes = self.corpus.read(KEYFRAMES).sort_by("episode_id").to_pylist()
+        sizes = [self.config.chunk_size.of(source_of[k["episode_id"]]) for k in keyframes]
+        step = EPISODES_PER_TASK
+        return [
+            SampleTask(f"batch-{i // step:06d}", keyframes[i : i + step], sizes[i : i + step], self.config.rounding)
+            for i in range(0, len(keyframes), step)
+        ]
+
+    @staticmethod
+    def run_task(task: SampleTask) -> dict[str, pa.Table]:
+        rows = [sample_episode(k, c, task.rounding) for k, c in zip(task.keyframes, task.chunk_sizes, strict=True)]
+        return {"states": pa.Table.from_pylist(rows, schema=STATES.schema)}
+
+    def publish(self, tasks, parts, work_dir) -> dict[str, str]:
+        table = pa.concat_tables([part["states"] for part in parts]) if parts else STATES.schema.empty_table()
+        return {STATES.filename: self.corpus.write(STATES, table)}
 
 
 def build_states(
-    corpus: Corpus,
-    chunk_size: int = DEFAULT_CHUNK_SIZE,
-    per_source: dict[str, int] | None = None,
-    rounding="floor",
-    executor: Executor | None = None,
+    corpus: Corpus, config: SampleConfig | None = None, executor: Executor | None = None
 ) -> tuple[pa.Table, bool]:
     """(states table, whether it was rebuilt)."""
-    if rounding not in ROUNDING_MODES:
-        raise ValueError(f"rounding must be one of {ROUNDING_MODES}, got {rounding!r}")
-    per_source = dict(sorted((per_source or {}).items()))
-    params = {"chunk_size": chunk_size, "per_source": per_source, "rounding": rounding}
-    run = StageRun.plan(corpus, STAGE, params, "pyarrow")
-    if run.is_done(corpus):
-        return corpus.read(STATES), False
-    episodes = corpus.read(EPISODES)
-    source_of = dict(zip(episodes.column("episode_id").to_pylist(), episodes.column("source").to_pylist(), strict=True))
-    unknown = sorted(set(per_source) - set(source_of.values()))
-    if unknown:
-        raise ValueError(f"--chunk-size for source(s) {unknown} not in the corpus ({sorted(set(source_of.values()))})")
-    keyframes = corpus.read(KEYFRAMES).sort_by("episode_id").to_pylist()
-    sizes = [per_source.get(source_of[k["episode_id"]], chunk_size) for k in keyframes]
-    step = EPISODES_PER_TASK
-    tasks = [
-        Task(
-            f"batch-{i // step:06d}", (keyframes[i : i + step], sizes[i : i + step], rounding), len(sizes[i : i + step])
-        )
-        for i in range(0, len(keyframes), step)
-    ]
-    with progress_bar() as progress:
-        bar = progress.add_task("sample", total=len(keyframes))
-        parts = run_tasks(
-            states_batch, tasks, run.work_dir(corpus), executor or LocalExecutor(), ("states",),
-            lambda n: progress.advance(bar, n),
-        )  # fmt: skip
-    table = pa.concat_tables([part["states"] for part in parts]) if parts else STATES.schema.empty_table()
-    run.record(corpus, {STATES.filename: corpus.write(STATES, table)})
-    return table, True
+    rebuilt = SampleStage(corpus, config or SampleConfig()).run(executor)
+    return corpus.read(STATES), rebuilt
 
 
 def usable_states(states: pa.Table) -> pa.Table:

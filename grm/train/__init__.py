@@ -1,1 +1,1 @@
-"""Pair datasets, the compact and VLM GRMs, and their training loops (issue: training)."""
+"""Training GRMs: the pair stream, the training loop, run directories, one-shot adaptation (models: grm.models)."""

@@ -9,7 +9,7 @@ on them: with the hop MSE of eq. 14 for the compact model, with its answer loss
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -25,19 +25,10 @@ from grm.hops import hop_label, points_per_segment, sample_state_frames
 from grm.models.hop_model import HopModel, load_hop_model
 from grm.models.samples import PairSample
 from grm.segments import keyframes_from_segments
+from grm.train.args import AdaptArgs
 from grm.train.run_dir import append_metrics, open_run
 from grm.video import FrameReader, VideoSegment, count_decodable_frames, probe_video
 from grm.vocabulary import CANONICAL_VIEWS
-
-
-@dataclass(frozen=True)
-class AdaptArgs:
-    steps: int = 100
-    lr: float = 1e-4
-    batch_size: int = 16
-    pairs: int = 256  # drawn from every defined pair of the demonstration
-    chunk_size: int = 20
-    seed: int = 0
 
 
 def corpus_demonstration(corpus: Path, episode_id: str) -> tuple[dict[str, Any], list[int]]:

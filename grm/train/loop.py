@@ -9,7 +9,6 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +20,7 @@ from transformers import get_cosine_schedule_with_warmup
 
 from grm.console import console, progress_bar
 from grm.models.hop_model import HopModel
+from grm.train.args import TrainArgs
 from grm.train.data import make_loader
 from grm.train.run_dir import (
     append_metrics,
@@ -31,30 +31,6 @@ from grm.train.run_dir import (
     prune_checkpoints,
     truncate_metrics,
 )  # fmt: skip
-
-
-@dataclass(frozen=True)
-class TrainArgs:
-    max_steps: int = 600
-    batch_size: int = 32
-    grad_accum: int = 1
-    weight_decay: float = 0.1
-    warmup_ratio: float = 0.03
-    clip_norm: float = 1.0
-    eval_every: int = 100
-    checkpoint_every: int = 200
-    log_every: int = 10
-    seed: int = 0
-    workers: int = 2
-    mixed_precision: str = "no"  # no | bf16
-
-    def identity(self) -> dict[str, Any]:
-        """What makes two runs the same run (how long it trains and how often it saves may change on resume)."""
-        return {
-            k: v
-            for k, v in asdict(self).items()
-            if k not in ("max_steps", "eval_every", "checkpoint_every", "log_every")
-        }
 
 
 def start_run(run: Path, identity: dict[str, Any], resume: bool, args: TrainArgs) -> tuple[Path, Accelerator]:

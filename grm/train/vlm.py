@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 
 import torch
@@ -10,22 +10,9 @@ from accelerate.utils import set_seed
 
 from grm.corpus import open_corpus
 from grm.models.vlm.model import LORA_TARGETS, VlmGRM
+from grm.train.args import VlmTrainOptions
 from grm.train.data import corpus_fingerprint
 from grm.train.loop import TrainArgs, start_run, train
-
-
-@dataclass(frozen=True)
-class VlmTrainOptions:
-    model: str  # local folder or hub id
-    lora: bool = True
-    lora_rank: int = 16
-    lora_alpha: int = 32
-    lora_dropout: float = 0.05
-    lr_vision: float = 5e-6  # the paper's table 6 (ViT)
-    lr_projector: float = 1e-5
-    lr_llm: float = 1e-5  # the paper's table 6 (LLM)
-    bf16: bool = False
-    gradient_checkpointing: bool = False
 
 
 def parameter_groups(grm: VlmGRM, options: VlmTrainOptions) -> list[dict]:

@@ -13,13 +13,13 @@ from grm.annotations import AnnotationError, AnnotationStore
 from grm.cli import app
 from grm.contracts import KEYFRAMES
 from grm.corpus import Corpus
-from grm.pipeline.frames import build_frames
+from grm.pipeline.frames import FramesConfig, build_frames
 from grm.pipeline.ingest.run import IngestOptions, ingest
 from grm.pipeline.ingest.source import SourceSpec
 from grm.pipeline.keyframes import build_keyframes
 from grm.pipeline.pairs.config import PairConfig
 from grm.pipeline.pairs.stage import build_pairs
-from grm.pipeline.sample import build_states
+from grm.pipeline.sample import ChunkSizes, SampleConfig, build_states
 from tests.builders import build_raw
 
 runner = CliRunner()
@@ -131,9 +131,9 @@ def test_an_annotator_goes_from_nothing_to_every_episode_accepted(corpus):
 
 def test_pairs_recording_shows_every_picture_and_label(corpus):
     build_keyframes(corpus)
-    build_states(corpus, chunk_size=4)
+    build_states(corpus, SampleConfig(ChunkSizes(4)))
     build_pairs(corpus, PairConfig(pairs_per_episode=12, view_dropout=0.5))
-    build_frames(corpus, size="32")
+    build_frames(corpus, FramesConfig(size="32"))
     out = run("annotate", "pairs", "-c", corpus.root, "--sample", "7")
     assert "7 pairs" in out
     entities = chunks(corpus.root / "reviews" / "pairs.rrd")

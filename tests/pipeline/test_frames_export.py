@@ -15,14 +15,14 @@ from grm.executor import LocalExecutor
 from grm.frame_store import FrameStore, decode_jpeg, target_size
 from grm.pipeline.export.authors import export_authors
 from grm.pipeline.export.hf import export_hf
-from grm.pipeline.frames import build_frames
+from grm.pipeline.frames import FramesConfig, build_frames
 from grm.pipeline.ingest.catalog import load_catalog
 from grm.pipeline.ingest.run import IngestOptions, ingest
 from grm.pipeline.ingest.source import SourceSpec
 from grm.pipeline.keyframes import build_keyframes
 from grm.pipeline.pairs.config import PairConfig
 from grm.pipeline.pairs.stage import build_pairs
-from grm.pipeline.sample import build_states
+from grm.pipeline.sample import ChunkSizes, SampleConfig, build_states
 from grm.pipeline.stats.report import write_stats
 from grm.score_text import parse_score
 from grm.video import FrameReader
@@ -31,9 +31,9 @@ from tests.builders import CATALOGS, assert_shows, build_raw, requires_fixture
 
 def label(corpus, config, chunk_size=20, size="128"):
     build_keyframes(corpus)
-    build_states(corpus, chunk_size)
+    build_states(corpus, SampleConfig(ChunkSizes(chunk_size)))
     build_pairs(corpus, config)
-    build_frames(corpus, size=size)
+    build_frames(corpus, FramesConfig(size=size))
     return corpus
 
 

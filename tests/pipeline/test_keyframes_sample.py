@@ -4,7 +4,7 @@ import pytest
 
 from grm.contracts import KEYFRAMES, STATES
 from grm.pipeline.keyframes import KeyframeError, build_keyframes, keyframes_from_segments
-from grm.pipeline.sample import build_states, parse_chunk_sizes
+from grm.pipeline.sample import ChunkSizes, SampleConfig, build_states
 from grm.stages import StaleInputError
 from tests.corpus_builders import episode_row, segments, synthetic_corpus
 
@@ -68,7 +68,7 @@ def test_sampling_follows_eq1_and_reports_what_it_cannot_sample(tmp_path):
     ]
     corpus = synthetic_corpus(tmp_path, rows)
     build_keyframes(corpus)
-    table, _ = build_states(corpus, 20, {"b": 100})
+    table, _ = build_states(corpus, SampleConfig(ChunkSizes(20, (("b", 100),))))
     states = by_id(table)
     long = states["a:long"]
     assert long["points_per_segment"] == 10 and len(long["frames"]) == 21
@@ -77,7 +77,7 @@ def test_sampling_follows_eq1_and_reports_what_it_cannot_sample(tmp_path):
     assert states["a:short"]["status"] == "skipped" and "too short to sample: 30 frames" in states["a:short"]["error"]
     assert "segment 0 ('step0') spans 5 frames, too few for the 9 intervals" in states["a:thin"]["error"]
     assert states["b:other"]["points_per_segment"] == 1  # C = 100 for source b: floor(floor(399/100)/2) = 1
-    rounded, _ = build_states(corpus, 20, rounding="round")
+    rounded, _ = build_states(corpus, SampleConfig(ChunkSizes(20), rounding="round"))
     assert by_id(rounded)["a:short"]["points_per_segment"] == 1  # the authors' round(30 / 20 / 2) = 1 (banker's: 0.75)
 
 
@@ -99,7 +99,7 @@ def test_stages_are_no_ops_when_current_and_refuse_stale_inputs(tmp_path):
 
 
 def test_chunk_size_arguments():
-    assert parse_chunk_sizes([]) == (20, {})
-    assert parse_chunk_sizes(["10", "sim=4"]) == (10, {"sim": 4})
+    assert ChunkSizes.parse([]) == ChunkSizes(20, ())
+    assert ChunkSizes.parse(["10", "sim=4"]) == ChunkSizes(10, (("sim", 4),))
     with pytest.raises(ValueError, match="SOURCE=C"):
-        parse_chunk_sizes(["sim=0"])
+        ChunkSizes.parse(["sim=0"])

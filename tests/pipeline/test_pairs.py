@@ -17,7 +17,7 @@ from grm.hops import apply_hop, hop_label
 from grm.pipeline.keyframes import build_keyframes
 from grm.pipeline.pairs.config import PairConfig
 from grm.pipeline.pairs.stage import apportion, build_pairs
-from grm.pipeline.sample import build_states
+from grm.pipeline.sample import ChunkSizes, SampleConfig, build_states
 from grm.stages import StaleInputError
 from tests.corpus_builders import episode_row, segments, synthetic_corpus
 
@@ -25,7 +25,7 @@ from tests.corpus_builders import episode_row, segments, synthetic_corpus
 def sampled_corpus(tmp_path, rows, chunk_size=20):
     corpus = synthetic_corpus(tmp_path, rows)
     build_keyframes(corpus)
-    build_states(corpus, chunk_size)
+    build_states(corpus, SampleConfig(ChunkSizes(chunk_size)))
     return corpus
 
 
@@ -147,19 +147,19 @@ def test_a_killed_run_resumes_and_a_finished_one_is_a_no_op(tmp_path, monkeypatc
     corpus = sampled_corpus(tmp_path, [long_episode(f"e{i}") for i in range(4)])
     monkeypatch.setattr(pairs_stage, "SHARD_ROWS", 100)
     calls = []
-    real = pairs_stage.pairs_shard
+    real = pairs_stage.PairsStage.run_task
 
-    def killed_on_third(inputs, config):
-        calls.append(inputs[0].episode_id)
+    def killed_on_third(task):
+        calls.append(task.episodes[0].episode_id)
         if len(calls) == 3:
             raise KeyboardInterrupt
-        return real(inputs, config)
+        return real(task)
 
-    monkeypatch.setattr(pairs_stage, "pairs_shard", killed_on_third)
+    monkeypatch.setattr(pairs_stage.PairsStage, "run_task", staticmethod(killed_on_third))
     with pytest.raises(KeyboardInterrupt):
         build_pairs(corpus, PairConfig(pairs_per_episode=100))
     calls.clear()
-    monkeypatch.setattr(pairs_stage, "pairs_shard", lambda inputs, config: calls.append(1) or real(inputs, config))
+    monkeypatch.setattr(pairs_stage.PairsStage, "run_task", staticmethod(lambda task: calls.append(1) or real(task)))
     assert build_pairs(corpus, PairConfig(pairs_per_episode=100))
     assert len(calls) == 2 and len(corpus.shard_paths(PAIRS)) == 4
     assert not build_pairs(corpus, PairConfig(pairs_per_episode=100)) and len(calls) == 2
@@ -179,7 +179,7 @@ def test_episodes_that_cannot_be_paired_are_reported(tmp_path):
 def test_changed_sampling_makes_pairs_stale(tmp_path):
     corpus = sampled_corpus(tmp_path, [long_episode()])
     build_pairs(corpus, PairConfig(pairs_per_episode=10))
-    build_states(corpus, 40)
+    build_states(corpus, SampleConfig(ChunkSizes(40)))
     from grm.pipeline.frames import build_frames
 
     with pytest.raises(StaleInputError, match="the pairs output is out of date"):

@@ -19,13 +19,13 @@ from grm.cli import app
 from grm.contracts import EPISODES, PAIR_EPISODES, PAIRS
 from grm.corpus import Corpus
 from grm.executor import LocalExecutor
-from grm.pipeline.frames import build_frames
+from grm.pipeline.frames import FramesConfig, build_frames
 from grm.pipeline.ingest.run import IngestOptions, ingest
 from grm.pipeline.ingest.source import SourceSpec
 from grm.pipeline.keyframes import build_keyframes
 from grm.pipeline.pairs.config import PairConfig
 from grm.pipeline.pairs.stage import build_pairs
-from grm.pipeline.sample import build_states
+from grm.pipeline.sample import ChunkSizes, SampleConfig, build_states
 from grm.ray_executor import RayExecutor
 from tests.builders import build_raw, corrupt_middle
 
@@ -63,9 +63,9 @@ def labelled(root: Path, raw: Path, executor) -> Corpus:
     spec = SourceSpec(name="cups", format="raw_video", root=raw, views={"cam_high": "top", "cam_left_wrist": "wrist"})
     ingest(corpus, [spec], IngestOptions(batch_size=2), executor)
     build_keyframes(corpus)
-    build_states(corpus, chunk_size=3, executor=executor)
+    build_states(corpus, SampleConfig(ChunkSizes(3)), executor)
     build_pairs(corpus, PAIR_CONFIG, executor)
-    build_frames(corpus, size="32", executor=executor)
+    build_frames(corpus, FramesConfig(size="32"), executor)
     return corpus
 
 

@@ -3,17 +3,18 @@
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Annotated
 
 import typer
 from rich.table import Table
 
+from grm.cli_options import option, options
 from grm.console import console, exit_on
 from grm.contracts import EPISODES, ContractError
 from grm.corpus import Corpus
-from grm.executor import ExecutorError, default_workers
-from grm.pipeline.executor_options import CpusPerTaskOpt, ExecutorOpt, RayAddressOpt, stage_executor
+from grm.executor import ExecutorError, ExecutorSpec, default_workers
 from grm.pipeline.ingest.catalog import CatalogError, load_catalog
 from grm.pipeline.ingest.run import IngestOptions, SourceResult, ingest
 from grm.pipeline.ingest.source import SourceSpec
@@ -28,38 +29,88 @@ ingest_app = typer.Typer(
     no_args_is_help=False,
 )
 
-CorpusOpt = Annotated[Path, typer.Option("--corpus", "-c", help="Corpus directory (created if missing).")]
-WorkersOpt = Annotated[
-    int, typer.Option(min=0, help="Processes (or local Ray CPUs) checking videos in parallel; 0 = one per CPU core.")
-]
-VerifyOpt = Annotated[
-    str,
-    typer.Option(
+SPEC_DEFAULTS = {f.name: f.default for f in fields(SourceSpec)}
+
+
+@dataclass(frozen=True)
+class IngestRunOptions:
+    """How every ingest command reads and checks its sources."""
+
+    verify: str = option(
+        IngestOptions.verify,
         help="'full' decodes every frame (finds corrupt and short videos); "
-        "'header' trusts container headers and metadata (fast, for huge sources you trust)."
-    ),
-]
-ValFracOpt = Annotated[float | None, typer.Option(help="Share of episodes in the val split [default: 0.05].")]
-TestFracOpt = Annotated[float | None, typer.Option(help="Share of episodes in the test split [default: 0.05].")]
-StrictOpt = Annotated[bool, typer.Option(help="Exit non-zero if any episode is quarantined or any source fails.")]
-NameOpt = Annotated[
-    str | None, typer.Option(help="Source name, the prefix of every episode id [default: the folder name].")
-]
-ViewOpt = Annotated[
-    list[str] | None,
-    typer.Option(
-        "--view",
+        "'header' trusts container headers and metadata (fast, for huge sources you trust).",
+    )
+    val_frac: float | None = option(
+        None, show=f"{SplitFractions.val}, or the catalog's", help="Share of episodes in the val split."
+    )
+    test_frac: float | None = option(
+        None, show=f"{SplitFractions.test}, or the catalog's", help="Share of episodes in the test split."
+    )
+    strict: bool = option(False, help="Exit non-zero if any episode is quarantined or any source fails.")
+
+    def ingest_options(self, catalog_splits: SplitFractions | None = None) -> IngestOptions:
+        base = catalog_splits or SplitFractions()
+        val = base.val if self.val_frac is None else self.val_frac
+        test = base.test if self.test_frac is None else self.test_frac
+        return IngestOptions(verify=self.verify, splits=SplitFractions(val=val, test=test))
+
+
+@dataclass(frozen=True)
+class SourceOptions:
+    """What one source on the command line is (a catalog says the same per source)."""
+
+    name: str | None = option(None, show="the folder name", help="Source name, the prefix of every episode id.")
+    view: dict[str, str] | None = option(
+        None,
+        flag="--view",
+        cli_type=list[str] | None,
+        parse=lambda values: _pairs(values, "--view"),
+        show=False,
         help="CAMERA=VIEW: map a source camera onto a canonical view (repeatable). Only mapped cameras are read; "
         "without any, cameras whose names already are views (e.g. observation.images.front) are used.",
-    ),
-]
-DomainOpt = Annotated[str, typer.Option(help="real | sim | human.")]
-EmbodimentOpt = Annotated[str, typer.Option(help="Robot or hand the episodes show, e.g. franka-panda.")]
-WeightOpt = Annotated[float, typer.Option(help="Mix weight of this source when pairs are drawn.")]
-TaskOpt = Annotated[str | None, typer.Option(help="Task text for every episode, replacing the dataset's.")]
-OutcomeOpt = Annotated[
-    str, typer.Option(help="Outcome of episodes the dataset gives no success flag for (e.g. success for demos).")
-]
+    )
+    domain: str = option(SPEC_DEFAULTS["domain"], help="real | sim | human.")
+    embodiment: str = option(SPEC_DEFAULTS["embodiment"], help="Robot or hand the episodes show, e.g. franka-panda.")
+    weight: float = option(SPEC_DEFAULTS["weight"], help="Mix weight of this source when pairs are drawn.")
+    task: str | None = option(None, help="Task text for every episode, replacing the dataset's.")
+    outcome: str = option(
+        SPEC_DEFAULTS["outcome"],
+        help="Outcome of episodes the dataset gives no success flag for (e.g. success for demos).",
+    )
+
+    def spec(self, path: Path, format: str, **more) -> SourceSpec:
+        try:
+            return SourceSpec(
+                name=_source_name(path, self.name), format=format, root=path.resolve(), views=self.view or {},
+                domain=self.domain, embodiment=self.embodiment, weight=self.weight, task=self.task,
+                outcome=self.outcome, **more,
+            )  # fmt: skip
+        except ValueError as exc:
+            raise typer.BadParameter(str(exc)) from exc
+
+
+@dataclass(frozen=True)
+class LerobotOptions:
+    """Columns of a LeRobot dataset that say the task, the outcome and where the gripper is."""
+
+    task_key: tuple[str, ...] = option(
+        (),
+        cli_type=list[str] | None,
+        parse=tuple,
+        show=False,
+        help="Per-frame language column to take the task from (repeatable; later ones = paraphrases).",
+    )
+    success_key: str | None = option(None, show="next.success, ...", help="Episode or frame column holding success.")
+    gripper_key: str | None = option(
+        None, help="Column (or COLUMN[i]) telling how open the gripper is, for keyframe proposals."
+    )
+    ee_position_key: str | None = option(
+        None, help="Column slice with the end-effector position, e.g. observation.state[0:3]."
+    )
+
+
+CorpusCreatedOpt = Annotated[Path, typer.Option("--corpus", "-c", help="Corpus directory (created if missing).")]
 
 
 def _pairs(values: list[str] | None, what: str) -> dict[str, str]:
@@ -74,14 +125,6 @@ def _pairs(values: list[str] | None, what: str) -> dict[str, str]:
 
 def _source_name(path: Path, name: str | None) -> str:
     return name or re.sub(r"[^a-z0-9_.-]+", "-", path.resolve().name.lower()).strip("-.") or "source"
-
-
-def _options(verify: str, val_frac: float | None, test_frac: float | None, default: SplitFractions | None):
-    base = default or SplitFractions()
-    splits = SplitFractions(
-        val=base.val if val_frac is None else val_frac, test=base.test if test_frac is None else test_frac
-    )
-    return IngestOptions(verify=verify, splits=splits)
 
 
 def _report(corpus: Corpus, results: list[SourceResult], strict: bool) -> None:
@@ -100,19 +143,11 @@ def _report(corpus: Corpus, results: list[SourceResult], strict: bool) -> None:
         raise typer.Exit(1)
 
 
-def _run(corpus: Path, specs: list[SourceSpec], options: IngestOptions, strict: bool, where: tuple) -> None:
-    """`where`: (executor, workers, ray address, cpus per task) as given on the command line."""
+def _run(corpus: Path, specs: list[SourceSpec], options: IngestOptions, strict: bool, executor: ExecutorSpec) -> None:
     target = Corpus(corpus)
-    with exit_on(ContractError, ExecutorError, ValueError), stage_executor(*where) as executor:
-        results = ingest(target, specs, options, executor)
+    with exit_on(ContractError, ExecutorError, ValueError), executor.open() as runner:
+        results = ingest(target, specs, options, runner)
     _report(target, results, strict)
-
-
-def _spec(**kwargs) -> SourceSpec:
-    try:
-        return SourceSpec(**kwargs)
-    except ValueError as exc:
-        raise typer.BadParameter(str(exc)) from exc
 
 
 def _load_catalogs(paths: list[Path], roots: dict[str, Path]) -> tuple[list[SourceSpec], dict, SplitFractions | None]:
@@ -156,8 +191,11 @@ def _generate_missing(specs: list[SourceSpec], generators: dict, workers: int) -
 
 
 @ingest_app.callback()
+@options(run=IngestRunOptions, executor=ExecutorSpec)
 def ingest_catalog(
     ctx: typer.Context,
+    run: IngestRunOptions,
+    executor: ExecutorSpec,
     catalog: Annotated[
         list[Path] | None, typer.Option(help="Catalog YAML listing the sources (see catalogs/); repeatable.")
     ] = None,
@@ -165,14 +203,6 @@ def ingest_catalog(
     root: Annotated[
         list[str] | None, typer.Option(help="NAME=PATH: read catalog source NAME from PATH instead (repeatable).")
     ] = None,
-    workers: WorkersOpt = 0,
-    executor: ExecutorOpt = "local",
-    ray_address: RayAddressOpt = None,
-    cpus_per_task: CpusPerTaskOpt = 1.0,
-    verify: VerifyOpt = "full",
-    val_frac: ValFracOpt = None,
-    test_frac: TestFracOpt = None,
-    strict: StrictOpt = False,
 ) -> None:
     """Sources a catalog marks as generated (e.g. Metaworld) are generated first when missing."""
     if ctx.invoked_subcommand is not None:
@@ -185,79 +215,39 @@ def ingest_catalog(
     roots = {k: Path(v) for k, v in _pairs(root, "--root").items()}
     with exit_on(CatalogError, ValueError):
         specs, generators, splits = _load_catalogs(catalog, roots)
-        options = _options(verify, val_frac, test_frac, splits)
-        _generate_missing(specs, generators, workers or default_workers())
-    _run(corpus, specs, options, strict, (executor, workers, ray_address, cpus_per_task))
+        options_ = run.ingest_options(splits)
+        _generate_missing(specs, generators, executor.workers or default_workers())
+    _run(corpus, specs, options_, run.strict, executor)
 
 
 @ingest_app.command("lerobot")
+@options(source=SourceOptions, columns=LerobotOptions, run=IngestRunOptions, executor=ExecutorSpec)
 def ingest_lerobot(
     path: Annotated[Path, typer.Argument(help="Root of a local LeRobot v3.0 dataset (holds meta/info.json).")],
-    corpus: CorpusOpt,
-    name: NameOpt = None,
-    view: ViewOpt = None,
-    domain: DomainOpt = "real",
-    embodiment: EmbodimentOpt = "unknown",
-    weight: WeightOpt = 1.0,
-    task: TaskOpt = None,
-    task_key: Annotated[
-        list[str] | None,
-        typer.Option(help="Per-frame language column to take the task from (repeatable; later ones = paraphrases)."),
-    ] = None,
-    success_key: Annotated[
-        str | None, typer.Option(help="Episode or frame column holding success [default: next.success, ...].")
-    ] = None,
-    outcome: OutcomeOpt = "unknown",
-    gripper_key: Annotated[
-        str | None, typer.Option(help="Column (or COLUMN[i]) telling how open the gripper is, for keyframe proposals.")
-    ] = None,
-    ee_position_key: Annotated[
-        str | None, typer.Option(help="Column slice with the end-effector position, e.g. observation.state[0:3].")
-    ] = None,
-    workers: WorkersOpt = 0,
-    executor: ExecutorOpt = "local",
-    ray_address: RayAddressOpt = None,
-    cpus_per_task: CpusPerTaskOpt = 1.0,
-    verify: VerifyOpt = "full",
-    val_frac: ValFracOpt = None,
-    test_frac: TestFracOpt = None,
-    strict: StrictOpt = False,
+    corpus: CorpusCreatedOpt,
+    source: SourceOptions,
+    columns: LerobotOptions,
+    run: IngestRunOptions,
+    executor: ExecutorSpec,
 ) -> None:
     """Ingest a LeRobot v3.0 dataset from a local root (no Hub access)."""
-    spec = _spec(
-        name=_source_name(path, name), format="lerobot", root=path.resolve(), views=_pairs(view, "--view"),
-        domain=domain, embodiment=embodiment, weight=weight, task=task, task_keys=tuple(task_key or ()),
-        success_key=success_key, outcome=outcome, gripper_key=gripper_key, ee_position_key=ee_position_key,
-    )  # fmt: skip
-    where = (executor, workers, ray_address, cpus_per_task)
-    _run(corpus, [spec], _options(verify, val_frac, test_frac, None), strict, where)
+    spec = source.spec(path, "lerobot", task_keys=columns.task_key, success_key=columns.success_key,
+                       gripper_key=columns.gripper_key, ee_position_key=columns.ee_position_key)  # fmt: skip
+    _run(corpus, [spec], run.ingest_options(), run.strict, executor)
 
 
 @ingest_app.command("raw")
+@options(source=SourceOptions, run=IngestRunOptions, executor=ExecutorSpec)
 def ingest_raw(
     path: Annotated[Path, typer.Argument(help="Folder of episode_*/<camera>.mp4 directories (the authors' layout).")],
-    corpus: CorpusOpt,
-    name: NameOpt = None,
-    view: ViewOpt = None,
-    domain: DomainOpt = "real",
-    embodiment: EmbodimentOpt = "unknown",
-    weight: WeightOpt = 1.0,
-    task: TaskOpt = None,
-    outcome: OutcomeOpt = "unknown",
-    episode_glob: Annotated[str, typer.Option(help="Pattern of episode directories under PATH.")] = "episode_*",
-    workers: WorkersOpt = 0,
-    executor: ExecutorOpt = "local",
-    ray_address: RayAddressOpt = None,
-    cpus_per_task: CpusPerTaskOpt = 1.0,
-    verify: VerifyOpt = "full",
-    val_frac: ValFracOpt = None,
-    test_frac: TestFracOpt = None,
-    strict: StrictOpt = False,
+    corpus: CorpusCreatedOpt,
+    source: SourceOptions,
+    run: IngestRunOptions,
+    executor: ExecutorSpec,
+    episode_glob: Annotated[str, typer.Option(help="Pattern of episode directories under PATH.")] = SPEC_DEFAULTS[
+        "episode_glob"
+    ],
 ) -> None:
     """Ingest raw per-camera video episodes with annotated_keyframes.json and task_instruction.json."""
-    spec = _spec(
-        name=_source_name(path, name), format="raw_video", root=path.resolve(), views=_pairs(view, "--view"),
-        domain=domain, embodiment=embodiment, weight=weight, task=task, outcome=outcome, episode_glob=episode_glob,
-    )  # fmt: skip
-    where = (executor, workers, ray_address, cpus_per_task)
-    _run(corpus, [spec], _options(verify, val_frac, test_frac, None), strict, where)
+    spec = source.spec(path, "raw_video", episode_glob=episode_glob)
+    _run(corpus, [spec], run.ingest_options(), run.strict, executor)

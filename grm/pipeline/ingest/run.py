@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import shutil
 from dataclasses import dataclass, field
+from typing import Any
 
 import pyarrow as pa
 import pyarrow.compute as pc
 
-from grm.console import progress_bar
 from grm.contracts import EPISODE_RECORDS, EPISODES
 from grm.corpus import Corpus
 from grm.executor import Executor, LocalExecutor
@@ -19,10 +19,9 @@ from grm.pipeline.ingest.lerobot import lerobot_candidates
 from grm.pipeline.ingest.raw_video import raw_video_candidates
 from grm.pipeline.ingest.source import SourceError, SourceSpec
 from grm.pipeline.ingest.verify import VERIFY_MODES, verify_batch
-from grm.pipeline.resumable import Task, run_tasks
+from grm.pipeline.stage import Stage, StageTask
 from grm.splits import SplitFractions
 
-STAGE = "ingest"
 READERS = {"lerobot": lerobot_candidates, "raw_video": raw_video_candidates}
 
 
@@ -46,33 +45,119 @@ class SourceResult:
     error: str | None = None
 
 
-def _source_params(spec: SourceSpec, options: IngestOptions) -> dict:
-    return {"source": spec.params(), "verify": options.verify}
+@dataclass(frozen=True)
+class IngestTask(StageTask):
+    counted = "candidates"
+    spec: SourceSpec
+    candidates: list[EpisodeCandidate]
+    verify: str
 
 
-def _ingest_source(
-    corpus: Corpus, spec: SourceSpec, options: IngestOptions, fingerprint: str, versions: dict, executor: Executor
-) -> pa.Table:
-    candidates: list[EpisodeCandidate] = READERS[spec.format](spec)
-    run_key = fingerprint_json([_source_params(spec, options), fingerprint, versions])[:12]
-    work_dir = corpus.work_dir(STAGE) / f"{spec.name}-{run_key}"
-    step = options.batch_size
-    tasks = [
-        Task(task_id=f"batch-{i // step:06d}", args=(spec, candidates[i : i + step], options.verify), size=len(batch))
-        for i in range(0, len(candidates), step)
-        if (batch := candidates[i : i + step])
-    ]
-    with progress_bar() as progress:
-        bar = progress.add_task(f"ingest {spec.name}", total=len(candidates))
-        parts = run_tasks(
-            verify_batch, tasks, work_dir, executor, ("episodes",),
-            lambda n: progress.advance(bar, n),
-        )  # fmt: skip
-    # Done: drop this run's checkpoints and those of earlier, abandoned runs of the same source.
-    for stale in work_dir.parent.iterdir():
-        if stale.name.rsplit("-", 1)[0] == spec.name:
-            shutil.rmtree(stale, ignore_errors=True)
-    return pa.concat_tables(part["episodes"] for part in parts)
+class IngestStage(Stage):
+    """Incremental per source: a source whose files, options and code versions are unchanged is not read again."""
+
+    name = "ingest"
+    outputs = ("episodes",)
+    libraries = ("pyarrow", "av", "lerobot")
+
+    def __init__(self, corpus: Corpus, config: IngestOptions, specs: list[SourceSpec]):
+        super().__init__(corpus, config)
+        names = [s.name for s in specs]
+        if len(set(names)) != len(names):
+            raise ValueError(f"source names must be unique, got {names}")
+        self.specs = specs
+        self.versions = code_versions(*self.libraries)
+
+    def source_params(self, spec: SourceSpec) -> dict[str, Any]:
+        return {"source": spec.params(), "verify": self.config.verify}
+
+    def plan_source(self, spec: SourceSpec) -> list[IngestTask]:
+        candidates: list[EpisodeCandidate] = READERS[spec.format](spec)
+        step = self.config.batch_size
+        return [
+            IngestTask(f"batch-{i // step:06d}", spec, batch, self.config.verify)
+            for i in range(0, len(candidates), step)
+            if (batch := candidates[i : i + step])
+        ]
+
+    def plan(self) -> list[IngestTask]:
+        return [task for spec in self.specs for task in self.plan_source(spec)]
+
+    @staticmethod
+    def run_task(task: IngestTask) -> dict[str, pa.Table]:
+        return verify_batch(task.spec, task.candidates, task.verify)
+
+    def ingest_source(self, spec: SourceSpec, fingerprint: str, executor: Executor) -> list[dict[str, pa.Table]]:
+        tasks = self.plan_source(spec)
+        run_key = fingerprint_json([self.source_params(spec), fingerprint, self.versions])[:12]
+        work_dir = self.corpus.work_dir(self.name) / f"{spec.name}-{run_key}"
+        parts = self.execute(tasks, work_dir, executor, label=f"ingest {spec.name}")
+        self.keep_task_stats(tasks, work_dir, f"{self.name}-{spec.name}")
+        # Done: drop this run's checkpoints and those of earlier, abandoned runs of the same source.
+        for stale in work_dir.parent.iterdir():
+            if stale.name.rsplit("-", 1)[0] == spec.name:
+                shutil.rmtree(stale, ignore_errors=True)
+        return parts
+
+    def run(self, executor: Executor | None = None) -> list[SourceResult]:
+        """Ingest the sources; those already in the corpus and not named here are kept."""
+        executor = executor or LocalExecutor()
+        self.corpus.root.mkdir(parents=True, exist_ok=True)
+        prior = self.corpus.manifest.stages.get(self.name)
+        has_episodes = prior is not None and self.corpus.has(EPISODES)
+        ingested = set(pc.unique(self.corpus.read(EPISODES).column("source")).to_pylist()) if has_episodes else set()
+        params = {"sources": dict(prior.params["sources"]) if prior else {}, "splits": vars(self.config.splits)}
+        inputs = dict(prior.inputs) if prior else {}
+        parts, failed, read = [], {}, set()
+        for spec in self.specs:
+            try:
+                fingerprint = fingerprint_tree(spec.root)
+                current = (
+                    prior is not None
+                    and prior.versions == self.versions
+                    and params["sources"].get(spec.name) == self.source_params(spec)
+                    and inputs.get(spec.name) == fingerprint
+                    and spec.name in ingested
+                )
+                if not current:
+                    parts += self.ingest_source(spec, fingerprint, executor)
+                    params["sources"][spec.name], inputs[spec.name] = self.source_params(spec), fingerprint
+                    read.add(spec.name)
+            except (SourceError, OSError) as exc:
+                failed[spec.name] = str(exc)
+        self.read_sources = read
+        if not parts and not ingested:
+            return [SourceResult(name, "failed", error=error) for name, error in failed.items()]
+        outputs = self.publish([], parts, None)
+        # A source whose first ingest failed has no rows, so it gets no record either.
+        kept = set(pc.unique(self.corpus.read(EPISODES).column("source")).to_pylist())
+        params["sources"] = {n: p for n, p in params["sources"].items() if n in kept}
+        inputs = {n: f for n, f in inputs.items() if n in kept}
+        self.corpus.manifest.record(self.name, StageRecord(params, inputs, outputs, self.versions))
+        return [self._result(spec.name, failed.get(spec.name)) for spec in self.specs]
+
+    def publish(self, tasks, parts, work_dir) -> dict[str, str]:
+        """The re-read sources' episodes (parts) merged with the other sources already in the corpus."""
+        prior = self.corpus.manifest.stages.get(self.name)
+        existing = self.corpus.read(EPISODES) if self.corpus.has(EPISODES) else None
+        tables = [part["episodes"] for part in parts]
+        if existing is not None:
+            others = pc.invert(pc.is_in(existing.column("source"), pa.array(sorted(self.read_sources), pa.string())))
+            tables.insert(0, existing.filter(others).drop_columns(["split"]))
+        records = EPISODE_RECORDS.conform(pa.concat_tables(tables), "ingested episodes")
+        table = EPISODES.conform(_with_splits(records, self.config.splits), "ingested episodes")
+        if prior is not None and existing is not None and existing.equals(table):
+            return {EPISODES.filename: prior.outputs[EPISODES.filename]}  # nothing changed: leave the file alone
+        return {EPISODES.filename: self.corpus.write(EPISODES, table)}
+
+    def _result(self, name: str, error: str | None) -> SourceResult:
+        if error is not None:
+            return SourceResult(name, "failed", error=error)
+        episodes = self.corpus.read(EPISODES)
+        status = episodes.filter(pc.equal(episodes.column("source"), name)).column("status")
+        ok = pc.sum(pc.equal(status, "ok")).as_py() or 0
+        state = "ingested" if name in self.read_sources else "up to date"
+        return SourceResult(name, state, ok, len(status) - ok)
 
 
 def _with_splits(records: pa.Table, splits: SplitFractions) -> pa.Table:
@@ -85,54 +170,4 @@ def ingest(
     corpus: Corpus, specs: list[SourceSpec], options: IngestOptions, executor: Executor | None = None
 ) -> list[SourceResult]:
     """Ingest `specs` into the corpus; sources already in it and not named here are kept."""
-    executor = executor or LocalExecutor()
-    names = [s.name for s in specs]
-    if len(set(names)) != len(names):
-        raise ValueError(f"source names must be unique, got {names}")
-    corpus.root.mkdir(parents=True, exist_ok=True)
-    manifest = corpus.manifest
-    prior = manifest.stages.get(STAGE)
-    existing = corpus.read(EPISODES) if corpus.has(EPISODES) else None
-    versions = code_versions("pyarrow", "av", "lerobot")
-    params = {"sources": dict(prior.params["sources"]) if prior else {}, "splits": vars(options.splits)}
-    inputs = dict(prior.inputs) if prior else {}
-
-    kept: dict[str, pa.Table] = {}
-    if existing is not None:
-        for name in pc.unique(existing.column("source")).to_pylist():
-            kept[name] = existing.filter(pc.equal(existing.column("source"), name)).drop_columns(["split"])
-    results = []
-    for spec in specs:
-        source_params = _source_params(spec, options)
-        try:
-            fingerprint = fingerprint_tree(spec.root)
-            current = (
-                prior is not None
-                and prior.versions == versions
-                and params["sources"].get(spec.name) == source_params
-                and inputs.get(spec.name) == fingerprint
-                and spec.name in kept
-            )
-            if not current:
-                kept[spec.name] = _ingest_source(corpus, spec, options, fingerprint, versions, executor)
-                params["sources"][spec.name], inputs[spec.name] = source_params, fingerprint
-        except (SourceError, OSError) as exc:
-            results.append(SourceResult(spec.name, "failed", error=str(exc)))
-            continue
-        status = kept[spec.name].column("status")
-        ok = pc.sum(pc.equal(status, "ok")).as_py() or 0
-        results.append(SourceResult(spec.name, "up to date" if current else "ingested", ok, len(status) - ok))
-
-    if not kept:
-        return results
-    records = EPISODE_RECORDS.conform(pa.concat_tables(kept.values()), "ingested episodes")
-    table = EPISODES.conform(_with_splits(records, options.splits), "ingested episodes")
-    if prior is not None and existing is not None and existing.equals(table):
-        sha = prior.outputs[EPISODES.filename]  # nothing changed: leave the file alone
-    else:
-        sha = corpus.write(EPISODES, table)
-    # A source whose first ingest failed has no rows, so it gets no record either.
-    params["sources"] = {n: p for n, p in params["sources"].items() if n in kept}
-    inputs = {n: f for n, f in inputs.items() if n in kept}
-    manifest.record(STAGE, StageRecord(params, inputs, {EPISODES.filename: sha}, versions))
-    return results
+    return IngestStage(corpus, options, specs).run(executor)

@@ -4,25 +4,33 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
+from grm.cli_options import comma_separated, option
 from grm.vocabulary import OUTCOMES
 
 
 @dataclass(frozen=True)
 class PairConfig:
-    pairs_per_episode: int = 200  # budget of an episode with weight 1 (anchors included)
-    hop_bins: int = 25  # N_hop strata over [-1, 1]
-    gap_bins: int = 4  # N_gap strata of |q - p| inside each hop bin
-    zero_frac: float = 0.05  # alpha: share of zero-hop anchors
-    zero_epsilon: float = 0.02  # anchors change progress by at most this much
+    pairs_per_episode: int = option(200, help="Pairs asked of an episode of weight 1, anchors included.")
+    hop_bins: int = option(25, help="Hop strata over [-1, 1] (N_hop).")
+    gap_bins: int = option(4, help="Gap strata of |q - p| inside each hop stratum (N_gap).")
+    zero_frac: float = option(0.05, help="Share of zero-hop anchors (alpha).")
+    zero_epsilon: float = option(0.02, help="Largest progress change of an anchor.")
     zero_window: float = 0.1  # anchors lie within +-10% of the local window around a state
-    view_dropout: float = 0.0  # probability a pair hides some (never all) of its views
-    context_dropout: float = 0.0  # probability a pair hides its init or its goal reference
-    view_permutations: int = 1  # rows per pair, each with another view order
-    replace_reference: float = 0.0  # authors' parity: init/goal from another episode of the task
-    max_pairs_per_task: int | None = None  # cap on one task's total budget across sources
+    view_dropout: float = option(0.0, help="Probability a pair hides some of its views (one stays).")
+    context_dropout: float = option(0.0, help="Probability a pair hides its init or goal reference.")
+    view_permutations: int = option(1, help="Rows per pair, each with another view order.")
+    replace_reference: float = option(
+        0.0, help="Authors' parity: probability init/goal come from another episode of the task."
+    )
+    max_pairs_per_task: int | None = option(None, help="Cap on one task's pairs across sources.")
     # Phi(s_M) = 1 says the task is done: only episodes that end done (or are unlabelled demos) teach it
-    outcomes: tuple[str, ...] = ("success", "unknown")
-    seed: int = 0
+    outcomes: tuple[str, ...] = option(
+        ("success", "unknown"),
+        cli_type=str,
+        parse=comma_separated,
+        help="Episode outcomes pairs are built from (Phi(s_M) = 1 means done), comma-separated.",
+    )
+    seed: int = option(0, help="Same corpus, parameters and seed: byte-identical shards.")
 
     def __post_init__(self):
         checks = {

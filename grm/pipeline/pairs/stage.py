@@ -2,23 +2,19 @@
 
 from __future__ import annotations
 
-import shutil
 from collections import defaultdict
+from dataclasses import dataclass
 
 import pyarrow as pa
 import pyarrow.compute as pc
 
-from grm.console import progress_bar
 from grm.contracts import EPISODES, PAIR_EPISODES, PAIRS, STATES
 from grm.corpus import Corpus
-from grm.executor import Executor, LocalExecutor
-from grm.fingerprint import fingerprint_file
+from grm.executor import Executor
 from grm.pipeline.pairs.config import PairConfig
 from grm.pipeline.pairs.episode import EpisodeInput, Reference, episode_pairs
-from grm.pipeline.resumable import Task, part_path, run_tasks
-from grm.stages import StageRun, publish_directory
+from grm.pipeline.stage import Stage, StageTask
 
-STAGE = "pairs"
 SHARD_ROWS = 100_000  # upper bound on the pairs planned into one shard
 
 
@@ -96,24 +92,6 @@ def skipped_report(episode_id: str, why: str) -> dict:
     }  # fmt: skip
 
 
-def pairs_shard(inputs: list[EpisodeInput], config: PairConfig) -> dict[str, pa.Table]:
-    """One resumable task: the pairs and quota reports of a batch of episodes."""
-    tables, reports = [], []
-    for ep in inputs:
-        try:
-            table, report = episode_pairs(ep, config)
-        except Exception as exc:  # one episode's failure must not cost the others
-            tables.append(PAIRS.schema.empty_table())
-            reports.append(skipped_report(ep.episode_id, f"pair generation failed: {type(exc).__name__}: {exc}"))
-            continue
-        tables.append(table)
-        reports.append(report)
-    return {
-        "pairs": pa.concat_tables(tables) if tables else PAIRS.schema.empty_table(),
-        "report": pa.Table.from_pylist(reports, schema=PAIR_EPISODES.schema),
-    }
-
-
 def _batches(inputs: list[EpisodeInput], config: PairConfig) -> list[list[EpisodeInput]]:
     batches, current, rows = [], [], 0
     for ep in inputs:
@@ -126,36 +104,54 @@ def _batches(inputs: list[EpisodeInput], config: PairConfig) -> list[list[Episod
     return [*batches, current] if current else batches
 
 
-def build_pairs(corpus: Corpus, config: PairConfig, executor: Executor | None = None) -> bool:
+@dataclass(frozen=True)
+class PairsTask(StageTask):
+    counted = "episodes"
+    episodes: list[EpisodeInput]
+    config: PairConfig
+
+
+class PairsStage(Stage):
+    name = "pairs"
+    outputs = ("pairs", "report")
+    collect = ("report",)
+    libraries = ("pyarrow", "numpy")
+
+    def plan(self) -> list[PairsTask]:
+        episodes = self.corpus.read(EPISODES)
+        episodes = episodes.filter(pc.equal(episodes.column("status"), "ok"))
+        inputs, self.skipped = plan_inputs(episodes, self.corpus.read(STATES), self.config)
+        return [
+            PairsTask(f"shard-{i:05d}", batch, self.config) for i, batch in enumerate(_batches(inputs, self.config))
+        ]
+
+    @staticmethod
+    def run_task(task: PairsTask) -> dict[str, pa.Table]:
+        """The pairs and quota reports of a batch of episodes."""
+        tables, reports = [], []
+        for ep in task.episodes:
+            try:
+                table, report = episode_pairs(ep, task.config)
+            except Exception as exc:  # one episode's failure must not cost the others
+                tables.append(PAIRS.schema.empty_table())
+                reports.append(skipped_report(ep.episode_id, f"pair generation failed: {type(exc).__name__}: {exc}"))
+                continue
+            tables.append(table)
+            reports.append(report)
+        return {
+            "pairs": pa.concat_tables(tables) if tables else PAIRS.schema.empty_table(),
+            "report": pa.Table.from_pylist(reports, schema=PAIR_EPISODES.schema),
+        }
+
+    def publish(self, tasks, parts, work_dir) -> dict[str, str]:
+        outputs = self.publish_shards(tasks, work_dir, "pairs", PAIRS.filename)
+        reports = pa.concat_tables(
+            [p["report"] for p in parts] + [pa.Table.from_pylist(self.skipped, schema=PAIR_EPISODES.schema)]
+        )
+        outputs[PAIR_EPISODES.filename] = self.corpus.write(PAIR_EPISODES, reports.sort_by("episode_id"))
+        return outputs
+
+
+def build_pairs(corpus: Corpus, config: PairConfig | None = None, executor: Executor | None = None) -> bool:
     """Write `pairs/` and `pair_episodes.parquet`; False when they were already current."""
-    run = StageRun.plan(corpus, STAGE, config.params(), "pyarrow", "numpy")
-    if run.is_done(corpus):
-        return False
-    episodes = corpus.read(EPISODES)
-    episodes = episodes.filter(pc.equal(episodes.column("status"), "ok"))
-    inputs, skipped = plan_inputs(episodes, corpus.read(STATES), config)
-    tasks = [
-        Task(f"shard-{i:05d}", (batch, config), size=len(batch)) for i, batch in enumerate(_batches(inputs, config))
-    ]
-    work = run.work_dir(corpus)
-    with progress_bar() as progress:
-        bar = progress.add_task("pairs", total=len(inputs))
-        parts = run_tasks(
-            pairs_shard, tasks, work, executor or LocalExecutor(), ("pairs", "report"),
-            lambda n: progress.advance(bar, n), collect=("report",),
-        )  # fmt: skip
-    shards = work / "publish"
-    shutil.rmtree(shards, ignore_errors=True)
-    shards.mkdir()
-    outputs = {}
-    for i, task in enumerate(tasks):
-        name = f"part-{i:05d}.parquet"
-        part_path(work, task, "pairs").rename(shards / name)
-        outputs[f"{PAIRS.filename}/{name}"] = fingerprint_file(shards / name)
-    publish_directory(shards, corpus.root / PAIRS.filename)
-    reports = pa.concat_tables(
-        [p["report"] for p in parts] + [pa.Table.from_pylist(skipped, schema=PAIR_EPISODES.schema)]
-    )
-    outputs[PAIR_EPISODES.filename] = corpus.write(PAIR_EPISODES, reports.sort_by("episode_id"))
-    run.record(corpus, outputs)
-    return True
+    return PairsStage(corpus, config or PairConfig()).run(executor)

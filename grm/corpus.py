@@ -55,6 +55,11 @@ class Corpus:
         """Scratch space for a stage's resumable partial results."""
         return self.root / ".work" / stage
 
+    def size(self, relative: str) -> int | None:
+        """Bytes of a file of the corpus; None when it is missing."""
+        path = self.location(relative)
+        return path.stat().st_size if path.is_file() else None
+
     def read(self, contract: TableContract) -> pa.Table:
         path = self.path(contract)
         if not self.has(contract):
@@ -120,6 +125,10 @@ class RemoteCorpus(Corpus):
 
     def has(self, contract: TableContract) -> bool:
         return self.filesystem.exists(self.path(contract))
+
+    def size(self, relative: str) -> int | None:
+        path = self.location(relative)
+        return self.filesystem.size(path) if self.filesystem.isfile(path) else None
 
     def shard_paths(self, contract: TableContract) -> list[str]:
         directory = self.path(contract)

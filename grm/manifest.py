@@ -25,6 +25,7 @@ class StageRecord:
     inputs: dict[str, str]  # input name -> fingerprint
     outputs: dict[str, str]  # table file name -> sha256 of its bytes
     versions: dict[str, str] = field(default_factory=dict)  # grm and the libraries that shaped the output
+    sizes: dict[str, int] = field(default_factory=dict)  # table file name -> bytes (absent in older manifests)
 
     def same_run(self, params: dict[str, Any], inputs: dict[str, str], versions: dict[str, str]) -> bool:
         return self.params == params and self.inputs == inputs and self.versions == versions

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from grm.corpus import Corpus
-from grm.fingerprint import fingerprint_json
+from grm.fingerprint import fingerprint_file, fingerprint_json
 from grm.manifest import StageRecord, code_versions
 
 STAGE_DEPENDENCIES: dict[str, tuple[str, ...]] = {
@@ -33,14 +33,49 @@ class StaleInputError(RuntimeError):
     """An upstream output is missing or out of date; the message says which command to run."""
 
 
+def damaged_outputs(corpus: Corpus, record: StageRecord) -> list[str]:
+    """What is wrong with a record's outputs on disk: missing files, or sizes other than those recorded.
+
+    A size check costs a stat per file; `grm verify` also compares every file's sha256.
+    """
+    problems = []
+    for output in record.outputs:
+        size = corpus.size(output)
+        if size is None:
+            problems.append(f"{output} is missing")
+        elif output in record.sizes and size != record.sizes[output]:
+            problems.append(f"{output} is {size} bytes, the manifest recorded {record.sizes[output]}")
+    return problems
+
+
+def verify_outputs(corpus: Corpus) -> dict[str, list[str]]:
+    """{stage: problems} for every recorded stage: missing files, wrong sizes, sha256 other than recorded."""
+    report = {}
+    for name, record in sorted(corpus.manifest.stages.items()):
+        problems = damaged_outputs(corpus, record)
+        broken = {p.split(" ", 1)[0] for p in problems}
+        for output, sha in record.outputs.items():
+            if output not in broken and fingerprint_file(corpus.root / output) != sha:
+                problems.append(f"{output}: its bytes changed since `grm {name}` wrote it (sha256 differs)")
+        report[name] = problems
+    return report
+
+
+def output_sizes(corpus: Corpus, outputs: dict[str, str]) -> dict[str, int]:
+    return {output: corpus.size(output) for output in outputs}
+
+
 def upstream_fingerprints(corpus: Corpus, stage: str) -> dict[str, str]:
-    """{upstream stage: fingerprint of its recorded outputs}, after checking each is current."""
+    """{upstream stage: fingerprint of its recorded outputs}, after checking each is current and intact."""
     stages = corpus.manifest.stages
     out = {}
     for dep in STAGE_DEPENDENCIES[stage]:
         record = stages.get(dep)
         if record is None:
             raise StaleInputError(f"{corpus.root} has no {dep} output yet: run `grm {dep}` first")
+        if damaged := damaged_outputs(corpus, record):
+            raise StaleInputError(f"{corpus.root}: the {dep} output is damaged ({'; '.join(damaged[:3])}): "
+                                  f"re-run `grm {dep}` (`grm verify` checks every output)")  # fmt: skip
         if STAGE_DEPENDENCIES[dep] and _stage_inputs(record) != upstream_fingerprints(corpus, dep):
             raise StaleInputError(
                 f"{corpus.root}: the {dep} output is out of date (its inputs changed): re-run `grm {dep}`"
@@ -76,7 +111,7 @@ class StageRun:
         return (
             record is not None
             and record.same_run(self.params, self.inputs, self.versions)
-            and all((corpus.root / output).exists() for output in record.outputs)
+            and not damaged_outputs(corpus, record)
         )
 
     def work_dir(self, corpus: Corpus) -> Path:
@@ -84,7 +119,8 @@ class StageRun:
         return corpus.work_dir(self.name) / fingerprint_json([self.params, self.inputs, self.versions])[:12]
 
     def record(self, corpus: Corpus, outputs: dict[str, str]) -> None:
-        corpus.manifest.record(self.name, StageRecord(self.params, self.inputs, outputs, self.versions))
+        record = StageRecord(self.params, self.inputs, outputs, self.versions, output_sizes(corpus, outputs))
+        corpus.manifest.record(self.name, record)
         shutil.rmtree(corpus.work_dir(self.name), ignore_errors=True)
 
 

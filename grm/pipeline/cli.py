@@ -6,6 +6,7 @@ import json
 from typing import Annotated
 
 import typer
+from rich.markup import escape
 
 from grm.cli_options import CorpusOpt
 from grm.console import console, exit_on
@@ -33,9 +34,28 @@ def summary(
         print_stages(stages, console)
 
 
+def verify(corpus: CorpusOpt) -> None:
+    """Check every output the manifest records (exists, size, sha256); exit 1 naming the stages to re-run."""
+    from grm.stages import verify_outputs
+
+    with exit_on(FileNotFoundError, ValueError):
+        target = Corpus(corpus)
+        if not (target.root / "manifest.json").is_file():
+            raise FileNotFoundError(f"{target.root} is not a corpus (no manifest.json)")
+        report = verify_outputs(target)
+    for stage, problems in report.items():
+        state = "[green]ok[/]" if not problems else f"[red]damaged: re-run `grm {stage}`[/]"
+        console.print(f"{stage}: {state}")
+        for problem in problems:
+            console.print(f"  {escape(problem)}")
+    if any(report.values()):
+        raise typer.Exit(1)
+
+
 def register(app: typer.Typer) -> None:
     app.add_typer(datagen_app, name="datagen")
     app.add_typer(ingest_app, name="ingest")
     stages_cli.register(app)
     reports_cli.register(app)
     app.command("summary")(summary)
+    app.command("verify")(verify)

@@ -24,6 +24,7 @@ import pyarrow as pa
 from grm.atomic import write_json_atomic
 from grm.console import progress_bar
 from grm.corpus import Corpus
+from grm.corpus_lock import corpus_lock
 from grm.executor import Executor, LocalExecutor
 from grm.fingerprint import fingerprint_file
 from grm.pipeline.resumable import TaskOutput, part_path, run_tasks, stats_path
@@ -76,17 +77,20 @@ class Stage(ABC):
         """Write the stage's outputs from the finished tasks; return {output path: sha256} for the manifest."""
 
     def run(self, executor: Executor | None = None) -> bool:
-        """Run the stage unless it is current; True when it wrote its outputs."""
-        run = StageRun.plan(self.corpus, self.name, self.params(), *self.libraries, extra_inputs=self.extra_inputs())
-        if run.is_done(self.corpus):
-            return False
-        tasks = self.plan()
-        work_dir = run.work_dir(self.corpus)
-        parts = self.execute(tasks, work_dir, executor)
-        outputs = self.publish(tasks, parts, work_dir)
-        self.keep_task_stats(tasks, work_dir)
-        run.record(self.corpus, outputs)
-        return True
+        """Run the stage unless it is current (under the corpus's write lock); True when it wrote its outputs."""
+        with corpus_lock(self.corpus.root, f"grm {self.name}"):
+            run = StageRun.plan(
+                self.corpus, self.name, self.params(), *self.libraries, extra_inputs=self.extra_inputs()
+            )
+            if run.is_done(self.corpus):
+                return False
+            tasks = self.plan()
+            work_dir = run.work_dir(self.corpus)
+            parts = self.execute(tasks, work_dir, executor)
+            outputs = self.publish(tasks, parts, work_dir)
+            self.keep_task_stats(tasks, work_dir)
+            run.record(self.corpus, outputs)
+            return True
 
     def execute(
         self, tasks: Sequence[StageTask], work_dir: Path, executor: Executor | None = None, label: str | None = None

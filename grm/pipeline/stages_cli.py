@@ -9,13 +9,14 @@ from grm.cli_options import CorpusOpt, options
 from grm.console import console, exit_on
 from grm.contracts import FRAME_INDEX, PAIR_EPISODES, ContractError
 from grm.corpus import Corpus
+from grm.corpus_lock import CorpusLockedError
 from grm.executor import ExecutorError, ExecutorSpec
 from grm.pipeline.frames import FramesConfig
 from grm.pipeline.pairs.config import PairConfig
 from grm.pipeline.sample import SampleConfig
 from grm.stages import StaleInputError
 
-STAGE_ERRORS = (StaleInputError, ContractError, ExecutorError, FileNotFoundError, ValueError)
+STAGE_ERRORS = (StaleInputError, ContractError, CorpusLockedError, ExecutorError, FileNotFoundError, ValueError)
 
 
 def _status_line(stage: str, rebuilt: bool, table, what: str) -> None:

@@ -14,6 +14,7 @@ from grm.cli_options import option, options
 from grm.console import console, exit_on
 from grm.contracts import EPISODES, ContractError
 from grm.corpus import Corpus
+from grm.corpus_lock import CorpusLockedError
 from grm.executor import ExecutorError, ExecutorSpec, default_workers
 from grm.pipeline.ingest.catalog import CatalogError, load_catalog
 from grm.pipeline.ingest.run import IngestOptions, SourceResult, ingest
@@ -145,7 +146,7 @@ def _report(corpus: Corpus, results: list[SourceResult], strict: bool) -> None:
 
 def _run(corpus: Path, specs: list[SourceSpec], options: IngestOptions, strict: bool, executor: ExecutorSpec) -> None:
     target = Corpus(corpus)
-    with exit_on(ContractError, ExecutorError, ValueError), executor.open() as runner:
+    with exit_on(ContractError, CorpusLockedError, ExecutorError, ValueError), executor.open() as runner:
         results = ingest(target, specs, options, runner)
     _report(target, results, strict)
 

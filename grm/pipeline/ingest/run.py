@@ -11,6 +11,7 @@ import pyarrow.compute as pc
 
 from grm.contracts import EPISODE_RECORDS, EPISODES
 from grm.corpus import Corpus
+from grm.corpus_lock import corpus_lock
 from grm.executor import Executor, LocalExecutor
 from grm.fingerprint import fingerprint_json, fingerprint_tree
 from grm.manifest import StageRecord, code_versions
@@ -21,6 +22,7 @@ from grm.pipeline.ingest.source import SourceError, SourceSpec
 from grm.pipeline.ingest.verify import VERIFY_MODES, verify_batch
 from grm.pipeline.stage import Stage, StageTask
 from grm.splits import SplitFractions
+from grm.stages import output_sizes
 
 READERS = {"lerobot": lerobot_candidates, "raw_video": raw_video_candidates}
 
@@ -100,8 +102,11 @@ class IngestStage(Stage):
         return parts
 
     def run(self, executor: Executor | None = None) -> list[SourceResult]:
-        """Ingest the sources; those already in the corpus and not named here are kept."""
-        executor = executor or LocalExecutor()
+        """Ingest the sources under the corpus's write lock; those already in the corpus and not named are kept."""
+        with corpus_lock(self.corpus.root, "grm ingest " + " ".join(spec.name for spec in self.specs)):
+            return self._run(executor or LocalExecutor())
+
+    def _run(self, executor: Executor) -> list[SourceResult]:
         self.corpus.root.mkdir(parents=True, exist_ok=True)
         prior = self.corpus.manifest.stages.get(self.name)
         has_episodes = prior is not None and self.corpus.has(EPISODES)
@@ -133,7 +138,8 @@ class IngestStage(Stage):
         kept = set(pc.unique(self.corpus.read(EPISODES).column("source")).to_pylist())
         params["sources"] = {n: p for n, p in params["sources"].items() if n in kept}
         inputs = {n: f for n, f in inputs.items() if n in kept}
-        self.corpus.manifest.record(self.name, StageRecord(params, inputs, outputs, self.versions))
+        sizes = output_sizes(self.corpus, outputs)
+        self.corpus.manifest.record(self.name, StageRecord(params, inputs, outputs, self.versions, sizes))
         return [self._result(spec.name, failed.get(spec.name)) for spec in self.specs]
 
     def publish(self, tasks, parts, work_dir) -> dict[str, str]:

@@ -55,6 +55,12 @@ class Corpus:
         """Scratch space for a stage's resumable partial results."""
         return self.root / ".work" / stage
 
+    def prune_work_dirs(self) -> None:
+        """Remove scratch folders left empty (a finished stage removes what it put there)."""
+        for folder in sorted((self.root / ".work").glob("**/"), key=lambda p: -len(p.parts)):
+            if folder.is_dir() and not any(folder.iterdir()):
+                folder.rmdir()
+
     def size(self, relative: str) -> int | None:
         """Bytes of a file of the corpus; None when it is missing."""
         path = self.location(relative)

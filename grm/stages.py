@@ -122,6 +122,7 @@ class StageRun:
         record = StageRecord(self.params, self.inputs, outputs, self.versions, output_sizes(corpus, outputs))
         corpus.manifest.record(self.name, record)
         shutil.rmtree(corpus.work_dir(self.name), ignore_errors=True)
+        corpus.prune_work_dirs()
 
 
 def publish_directory(finished: Path, target: Path) -> None:

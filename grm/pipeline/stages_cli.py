@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pyarrow.compute as pc
 import typer
+from rich.markup import escape
 
 from grm.cli_options import CorpusOpt, options
 from grm.console import console, exit_on
@@ -16,13 +17,19 @@ from grm.pipeline.pairs.config import PairConfig
 from grm.pipeline.sample import SampleConfig
 from grm.stages import StaleInputError
 
+SHOWN_SKIPS = 3
 STAGE_ERRORS = (StaleInputError, ContractError, CorpusLockedError, ExecutorError, FileNotFoundError, ValueError)
 
 
 def _status_line(stage: str, rebuilt: bool, table, what: str) -> None:
-    ok = pc.sum(pc.equal(table.column("status"), "ok")).as_py() or 0
+    """One line: built or up to date, how many episodes are usable, and why the first skipped ones are not."""
+    skipped = table.filter(pc.not_equal(table.column("status"), "ok"))
     state = "built" if rebuilt else "up to date"
-    console.print(f"{stage}: {state}, {ok} episodes {what}, {len(table) - ok} skipped (see `grm stats`)")
+    console.print(f"{stage}: {state}, {len(table) - len(skipped)} episodes {what}, {len(skipped)} skipped")
+    for row in skipped.select(["episode_id", "error"]).slice(0, SHOWN_SKIPS).to_pylist():
+        console.print(f"  skipped {escape(row['episode_id'])}: {escape(str(row['error']))}")
+    if len(skipped) > SHOWN_SKIPS:
+        console.print(f"  ... and {len(skipped) - SHOWN_SKIPS} more (the error column of the stage's table)")
 
 
 def keyframes(corpus: CorpusOpt) -> None:
@@ -31,7 +38,10 @@ def keyframes(corpus: CorpusOpt) -> None:
 
     with exit_on(*STAGE_ERRORS):
         table, rebuilt = build_keyframes(Corpus(corpus))
-    _status_line("keyframes", rebuilt, table, "with keyframes")
+    stand_ins = pc.sum(pc.and_(pc.equal(table.column("status"), "ok"), table.column("flagged"))).as_py() or 0
+    _status_line(
+        "keyframes", rebuilt, table, f"with keyframes ({stand_ins} of them one whole-episode stand-in segment)"
+    )
 
 
 @options(config=SampleConfig, executor=ExecutorSpec)

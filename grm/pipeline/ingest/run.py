@@ -99,6 +99,7 @@ class IngestStage(Stage):
         for stale in work_dir.parent.iterdir():
             if stale.name.rsplit("-", 1)[0] == spec.name:
                 shutil.rmtree(stale, ignore_errors=True)
+        self.corpus.prune_work_dirs()
         return parts
 
     def run(self, executor: Executor | None = None) -> list[SourceResult]:

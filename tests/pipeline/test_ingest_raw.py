@@ -180,7 +180,7 @@ def test_killed_run_resumes_from_finished_batches(tmp_path, monkeypatch):
     [result] = ingest(corpus, [spec(root)], IngestOptions(batch_size=1))
     assert calls == ["episode_002", "episode_003"]  # the two finished batches were not redone
     assert result.ok == 4 and len(pq.read_table(corpus.path(EPISODES))) == 4
-    assert not any(corpus.work_dir("ingest").iterdir())
+    assert not (corpus.root / ".work").exists()  # nothing left behind
 
 
 def test_header_mode_trusts_headers_but_still_catches_unopenable_files(tmp_path):

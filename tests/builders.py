@@ -49,8 +49,8 @@ def assert_shows(image: np.ndarray, frame: int, tag: int, tolerance: float = 8.0
     assert np.abs(right - camera_color(tag)).max() < tolerance, f"expected camera {tag}, right half {right}"
 
 
-def video_feature(height: int = HEIGHT, width: int = WIDTH) -> dict:
-    return {"dtype": "video", "shape": (height, width, 3), "names": ["height", "width", "channels"]}
+def video_feature(height: int = HEIGHT, width: int = WIDTH, dtype: str = "video") -> dict:
+    return {"dtype": dtype, "shape": (height, width, 3), "names": ["height", "width", "channels"]}
 
 
 def build_lerobot(
@@ -59,19 +59,23 @@ def build_lerobot(
     episodes: list[dict[str, Any]],
     fps: int = 10,
     extra_features: dict[str, dict] | None = None,
+    use_videos: bool = True,
 ) -> Path:
     """A LeRobot v3.0 dataset written by lerobot itself.
 
     Each episode dict has `length`, `task` and optionally `columns`: {feature: fn(frame) -> value}.
-    Camera c of episode e shows pattern(frame, tag=e * len(cameras) + c).
+    Camera c of episode e shows pattern(frame, tag=e * len(cameras) + c). Without `use_videos`
+    the cameras are `image` features: PNGs embedded in the data parquet rows.
     """
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    features = {camera: video_feature() for camera in cameras}
+    features = {camera: video_feature(dtype="video" if use_videos else "image") for camera in cameras}
     features["observation.state"] = {"dtype": "float32", "shape": (2,), "names": None}
     features["action"] = {"dtype": "float32", "shape": (2,), "names": None}
     features.update(extra_features or {})
-    dataset = LeRobotDataset.create(repo_id="test/dataset", fps=fps, features=features, root=root, use_videos=True)
+    dataset = LeRobotDataset.create(
+        repo_id="test/dataset", fps=fps, features=features, root=root, use_videos=use_videos
+    )
     for e, episode in enumerate(episodes):
         columns: dict[str, Callable[[int], Any]] = episode.get("columns", {})
         for i in range(episode["length"]):

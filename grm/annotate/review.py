@@ -13,7 +13,7 @@ from grm.annotate.propose import visual_energy
 from grm.annotate.signals import EpisodeSignals
 from grm.annotations import Decision
 from grm.frame_store import encode_jpeg, target_size
-from grm.video import FrameReader, probe_video
+from grm.video import FrameReader
 
 APPLICATION = "grm_review"
 
@@ -82,8 +82,7 @@ def write_review(
     frames = list(range(0, n, stride))
     reader = FrameReader(episode)
     for video in episode["videos"]:
-        probe = probe_video(video["path"])
-        h, w = target_size(probe.height, probe.width, str(size))
+        h, w = target_size(*reader.frame_size(video["view"]), str(size))
         images = reader.read(frames, (h, w), [video["view"]])[video["view"]]
         for frame, image in zip(frames, images, strict=True):
             _set_frame(rec, frame, fps)

@@ -24,7 +24,7 @@ from grm.fingerprint import fingerprint_file
 from grm.frame_store import check_size, encode_jpeg, target_size
 from grm.pipeline.resumable import Task, part_path, run_tasks
 from grm.stages import StageRun, publish_directory
-from grm.video import FrameReader, FrameReadError, probe_video
+from grm.video import FrameReader, FrameReadError
 from grm.video.decode import VideoDecodeError
 
 STAGE = "frames"
@@ -36,8 +36,7 @@ def episode_frames(episode: dict[str, Any], frames: list[int], size: str, qualit
     reader = FrameReader(episode)
     columns: dict[str, list] = {name: [] for name in FRAMES.schema.names}
     for video in episode["videos"]:
-        probe = probe_video(video["path"])
-        h, w = target_size(probe.height, probe.width, size)
+        h, w = target_size(*reader.frame_size(video["view"]), size)
         images = reader.read(frames, (h, w), [video["view"]])[video["view"]]
         for frame, image in zip(frames, images, strict=True):
             columns["episode_id"].append(episode["episode_id"])

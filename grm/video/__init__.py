@@ -1,4 +1,4 @@
-"""Decoding episode videos: sequential PyAV reads and the per-episode frame reader."""
+"""Reading episode frames: sequential PyAV video reads, image rows of LeRobot `image` features, the frame reader."""
 
 from grm.video.decode import (
     VideoDecodeError,
@@ -8,15 +8,21 @@ from grm.video.decode import (
     iter_segment_frames,
     probe_video,
 )
-from grm.video.reader import FrameReader, FrameReadError
+from grm.video.images import ImageRows, is_image_rows
+from grm.video.reader import FrameReader, FrameReadError, Source, count_decodable, view_source
 
 __all__ = [
     "FrameReadError",
     "FrameReader",
+    "ImageRows",
+    "Source",
     "VideoDecodeError",
     "VideoProbe",
     "VideoSegment",
+    "count_decodable",
     "count_decodable_frames",
+    "is_image_rows",
     "iter_segment_frames",
     "probe_video",
+    "view_source",
 ]

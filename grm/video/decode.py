@@ -90,7 +90,11 @@ class VideoProbe:
 
 
 def probe_video(path: str) -> VideoProbe:
-    """What a video file's header says, without decoding pixels."""
+    """What a video file's header says, without decoding pixels (of a Parquet file of image rows: see images.py)."""
+    from grm.video.images import is_image_rows, probe_image_file  # images.py builds on this module
+
+    if is_image_rows(path):
+        return probe_image_file(path)
     try:
         with av.open(path) as container:
             if not container.streams.video:

@@ -2,13 +2,40 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
+import av
 import numpy as np
 from av.video.reformatter import Interpolation
 
-from grm.video.decode import VideoDecodeError, VideoSegment, iter_segment_frames
+from grm.video.decode import VideoDecodeError, VideoProbe, VideoSegment, iter_segment_frames, probe_video
+from grm.video.images import ImageRows, is_image_rows, iter_image_frames, probe_image_rows
+
+Source = VideoSegment | ImageRows
+
+
+def view_source(video: Mapping[str, Any], fps: float) -> Source:
+    """Where one view's frames live, from an item of an episode's `videos`."""
+    if is_image_rows(video["path"]):
+        return ImageRows(video["path"], video["camera"], video["from_timestamp"], video["to_timestamp"], fps)
+    bounded = video["from_timestamp"] is not None
+    return VideoSegment(video["path"], video["from_timestamp"], video["to_timestamp"], fps if bounded else None)
+
+
+def iter_frames(source: Source, wanted: np.ndarray | None = None) -> Iterator[tuple[int, av.VideoFrame]]:
+    """At least the sorted `wanted` frames (default: all) of a view, in order.
+
+    A video is walked front to back; of image rows only the wanted pictures are decoded.
+    """
+    if isinstance(source, ImageRows):
+        return iter_image_frames(source, wanted)
+    return iter_segment_frames(source)
+
+
+def count_decodable(source: Source) -> int:
+    """Decode every frame of a view (catching corrupt data) and count them."""
+    return sum(1 for _ in iter_frames(source))
 
 
 class FrameReadError(RuntimeError):
@@ -19,26 +46,30 @@ class FrameReader:
     """Reads frames of one episode (a row of `episodes.parquet`, as a dict).
 
     Each view's video is decoded once, front to back, up to the last requested
-    frame; only the requested frames are converted to RGB and resized.
+    frame; a view stored as image rows decodes the requested pictures only. Only the
+    requested frames are converted to RGB and resized, the same way for both.
     """
 
     def __init__(self, episode: Mapping[str, Any]):
         self.episode_id: str = episode["episode_id"]
         self.n_frames: int = episode["n_frames"]
         self.fps: float = episode["fps"]
-        self._segments = {
-            v["view"]: VideoSegment(
-                path=v["path"],
-                from_timestamp=v["from_timestamp"],
-                to_timestamp=v["to_timestamp"],
-                fps=self.fps if v["from_timestamp"] is not None else None,
-            )
-            for v in episode["videos"]
-        }
+        self._segments = {v["view"]: view_source(v, self.fps) for v in episode["videos"]}
 
     @property
     def views(self) -> list[str]:
         return list(self._segments)
+
+    def frame_size(self, view: str) -> tuple[int, int]:
+        """(height, width) the view's frames are stored at."""
+        if view not in self._segments:
+            raise FrameReadError(f"{self.episode_id}: no view {view!r} (has {self.views})")
+        source = self._segments[view]
+        try:
+            probe: VideoProbe = probe_image_rows(source) if isinstance(source, ImageRows) else probe_video(source.path)
+        except VideoDecodeError as exc:
+            raise FrameReadError(f"{self.episode_id} view {view}: {exc}") from exc
+        return probe.height, probe.width
 
     def read(
         self,
@@ -81,7 +112,7 @@ class FrameReader:
         found = 0
         target = int(unique[0])
         try:
-            for index, frame in iter_segment_frames(self._segments[view]):
+            for index, frame in iter_frames(self._segments[view], unique):
                 if index < target:
                     continue
                 if index > target:  # the video skipped a frame we need
@@ -98,5 +129,5 @@ class FrameReader:
             raise FrameReadError(f"{self.episode_id} view {view}: {exc}") from exc
         raise FrameReadError(
             f"{self.episode_id} view {view}: frame {target} not found in {self._segments[view].path} "
-            f"(the video holds fewer frames than the episode's {self.n_frames})"
+            f"(it holds fewer frames than the episode's {self.n_frames})"
         )

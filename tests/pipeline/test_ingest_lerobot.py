@@ -102,7 +102,7 @@ def test_camera_shorter_than_the_parquet_is_quarantined(dataset, tmp_path):
 def test_inferred_views_and_mapping_errors(dataset, tmp_path):
     with pytest.raises(SourceError, match=r"observation.images.cam_side.*--view observation.images.cam_side=VIEW"):
         lerobot_candidates(SourceSpec(name="d", format="lerobot", root=dataset))
-    with pytest.raises(SourceError, match=r"no video camera 'observation.images.head'"):
+    with pytest.raises(SourceError, match=r"no camera 'observation.images.head'"):
         lerobot_candidates(spec(dataset, views={"observation.images.head": "top"}))
     only_top = lerobot_candidates(spec(dataset, views={"observation.images.top": "front"}))
     assert [[c.view for c in cand.cameras] for cand in only_top] == [["front"]] * 3

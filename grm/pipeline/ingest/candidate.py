@@ -5,14 +5,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from grm.pipeline.ingest.source import SourceSpec
-from grm.video import VideoSegment
+from grm.video import Source
 
 
 @dataclass(frozen=True)
 class CameraVideo:
     view: str  # canonical
     camera: str  # the source's key (LeRobot feature name or video file stem)
-    segment: VideoSegment
+    segment: Source  # a video window, or the image rows of a LeRobot `image` feature
 
 
 @dataclass

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from grm.authors_format import MetadataError, read_keyframes, read_task_texts
 from grm.pipeline.ingest.candidate import CameraVideo, EpisodeCandidate, resolve_task
-from grm.pipeline.ingest.source import SourceError, SourceSpec
+from grm.pipeline.ingest.source import SourceError, SourceSpec, source_reader
 from grm.video import VideoSegment
 
 VIDEO_SUFFIXES = (".mp4", ".mkv", ".mov", ".avi", ".webm")
@@ -41,6 +41,7 @@ def _episode_views(spec: SourceSpec, cameras_seen: set[str]) -> dict[str, str]:
     return views
 
 
+@source_reader
 def raw_video_candidates(spec: SourceSpec) -> list[EpisodeCandidate]:
     root = spec.root
     if not root.is_dir():

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import functools
+import math
 import re
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -49,8 +52,8 @@ class SourceSpec:
         for key in (self.gripper_key, self.ee_position_key):
             if key is not None:
                 ColumnRef.parse(key)
-        if not self.weight > 0:
-            raise ValueError(f"source {self.name!r}: weight must be positive, got {self.weight}")
+        if not (self.weight > 0 and math.isfinite(self.weight)):
+            raise ValueError(f"source {self.name!r}: weight must be a positive finite number, got {self.weight}")
 
     def params(self) -> dict[str, Any]:
         """JSON-able description, recorded in the manifest."""
@@ -69,3 +72,18 @@ class SourceSpec:
             return self.views.get(camera)
         short = camera.removeprefix("observation.images.")
         return short if short in CANONICAL_VIEWS else None
+
+
+def source_reader(read: Callable[[SourceSpec], list]) -> Callable[[SourceSpec], list]:
+    """A source reader whose unforeseen failure fails its source with the root and the cause, never a traceback."""
+
+    @functools.wraps(read)
+    def guarded(spec: SourceSpec) -> list:
+        try:
+            return read(spec)
+        except SourceError:
+            raise
+        except Exception as exc:  # a reader bug or an odd dataset must not stop the other sources
+            raise SourceError(f"{spec.root}: cannot read the source ({type(exc).__name__}: {exc})") from exc
+
+    return guarded

@@ -1,4 +1,4 @@
-"""Check a candidate episode's videos and turn it into an episode record (usable or quarantined)."""
+"""Check a candidate episode's videos (or image rows) and turn it into an episode record (usable or quarantined)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pyarrow as pa
 from grm.contracts import EPISODE_RECORDS
 from grm.pipeline.ingest.candidate import CameraVideo, EpisodeCandidate
 from grm.pipeline.ingest.source import SourceSpec
-from grm.video import VideoDecodeError, count_decodable_frames, probe_video
+from grm.video import VideoDecodeError, count_decodable, probe_video
 
 VERIFY_MODES = ("full", "header")  # decode every frame | trust container headers and metadata
 
@@ -21,7 +21,7 @@ class EpisodeProblem(Exception):
 def _frame_count(camera: CameraVideo, mode: str) -> int:
     segment = camera.segment
     if mode == "full":
-        return count_decodable_frames(segment)
+        return count_decodable(segment)
     if segment.from_timestamp is not None:
         return round((segment.to_timestamp - segment.from_timestamp) * segment.fps)
     return probe_video(segment.path).frames

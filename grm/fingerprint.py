@@ -43,5 +43,5 @@ def fingerprint_tree(root: Path) -> str:
             stat = path.stat()
             entries.append(f"{path.relative_to(root).as_posix()}\0{stat.st_size}\0{stat.st_mtime_ns}\n")
     for entry in sorted(entries):
-        digest.update(entry.encode())
+        digest.update(os.fsencode(entry))  # a name that is not UTF-8 hashes as its bytes
     return digest.hexdigest()

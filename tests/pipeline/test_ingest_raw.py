@@ -1,6 +1,7 @@
 """Raw per-camera video episodes (the authors' layout) written with OpenCV."""
 
 import json
+import os
 
 import pyarrow.parquet as pq
 import pytest
@@ -130,9 +131,41 @@ def test_missing_task_is_quarantined_and_source_task_overrides(tmp_path):
 
 
 def test_cameras_without_view_names_need_a_mapping(tmp_path):
-    root = build_raw(tmp_path / "src", {"episode_000": 5})
-    with pytest.raises(SourceError, match=r"--view cam_high=VIEW --view cam_left_wrist=VIEW"):
+    root = build_raw(tmp_path / "src", {"episode_000": 5}, cameras=("cam_high", "cam_low", "cam_side"))
+    with pytest.raises(
+        SourceError, match=r"camera\(s\) \['cam_low', 'cam_side'\] .*--view cam_low=VIEW --view cam_side="
+    ):
         ingest_run.raw_video_candidates(SourceSpec(name="cups", format="raw_video", root=root))
+
+
+def test_the_authors_camera_names_map_onto_views_by_default(tmp_path):
+    cameras = ("cam_high", "cam_left_wrist", "cam_right_wrist")
+    root = build_raw(tmp_path / "src", {"episode_000": 5}, cameras=cameras)
+    [candidate] = ingest_run.raw_video_candidates(SourceSpec(name="cups", format="raw_video", root=root))
+    assert [(c.camera, c.view) for c in candidate.cameras] == [
+        ("cam_high", "top"), ("cam_left_wrist", "left_wrist"), ("cam_right_wrist", "right_wrist")
+    ]  # fmt: skip
+    mapped = SourceSpec(name="cups", format="raw_video", root=root, views={"cam_high": "front"})
+    [candidate] = ingest_run.raw_video_candidates(mapped)  # --view overrides: only mapped cameras are read
+    assert [(c.camera, c.view) for c in candidate.cameras] == [("cam_high", "front")]
+
+
+def test_names_that_are_not_utf8_quarantine_their_episode_only(tmp_path):
+    root = build_raw(tmp_path / "src", {f"episode_00{i}": 6 for i in range(3)})
+    raw = os.fsencode(root)
+    os.rename(root / "episode_001", os.fsdecode(raw + b"/episode_\xff01"))
+    os.rename(root / "episode_002" / "cam_high.mp4", os.fsdecode(raw + b"/episode_002/cam_high\xff.mp4"))
+    corpus = Corpus(tmp_path / "corpus")
+    [result] = ingest(corpus, [spec(root)], IngestOptions())
+    assert (result.state, result.ok, result.quarantined) == ("ingested", 1, 2)
+    by_key = rows(corpus)
+    assert by_key["episode_000"]["status"] == "ok"
+    assert (
+        by_key["episode_\\xff01"]["error"] == "episode directory name 'episode_\\xff01' is not valid UTF-8; rename it"
+    )
+    assert by_key["episode_002"]["error"].startswith(
+        "video file name 'cam_high\\xff.mp4' is not valid UTF-8; rename it"
+    )
 
 
 def test_rerun_is_a_no_op_and_bytes_are_reproducible(tmp_path):

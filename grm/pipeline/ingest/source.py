@@ -20,6 +20,20 @@ class SourceError(RuntimeError):
     """A whole source cannot be read (not a dataset, a mapped camera that does not exist...)."""
 
 
+def is_utf8(name: str) -> bool:
+    """Whether a file name decoded by the OS is valid UTF-8 (corpus tables can only store such names)."""
+    try:
+        name.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
+
+
+def shown_name(name: str) -> str:
+    """A file name with the bytes that are not UTF-8 written as \\xNN, storable and printable."""
+    return name.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+
+
 @dataclass(frozen=True)
 class SourceSpec:
     name: str  # becomes the prefix of every episode_id: keep it stable
@@ -79,6 +93,8 @@ def source_reader(read: Callable[[SourceSpec], list]) -> Callable[[SourceSpec], 
 
     @functools.wraps(read)
     def guarded(spec: SourceSpec) -> list:
+        if not is_utf8(str(spec.root)):
+            raise SourceError(f"{shown_name(str(spec.root))}: the root's path is not valid UTF-8; rename it")
         try:
             return read(spec)
         except SourceError:

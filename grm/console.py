@@ -8,6 +8,7 @@ from contextlib import contextmanager
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 # Logs (make, CI) are not terminals; rich would squeeze every table into 80 columns there.
@@ -30,8 +31,8 @@ def progress_bar(disable: bool = False) -> Progress:
 
 
 def print_error(message: object) -> None:
-    """An error line, never wrapped: paths and commands in it stay copy-pasteable."""
-    console.print(f"[bold red]error:[/] {message}", soft_wrap=True, highlight=False)
+    """An error line, never wrapped: paths and commands in it stay copy-pasteable (and [brackets] stay text)."""
+    console.print(f"[bold red]error:[/] {escape(str(message))}", soft_wrap=True, highlight=False)
 
 
 @contextmanager

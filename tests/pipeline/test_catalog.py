@@ -3,8 +3,11 @@
 import textwrap
 
 import pytest
+from typer.testing import CliRunner
 
+from grm.cli import app
 from grm.pipeline.ingest.catalog import CatalogError, load_catalog
+from grm.pipeline.ingest.source import SourceSpec
 from grm.splits import SplitFractions
 from tests.builders import CATALOGS, FIXTURE, requires_fixture
 
@@ -47,9 +50,17 @@ def test_good_catalog_resolves_paths_relative_to_the_file(tmp_path):
         ("    viewz: {a: front}\n", 5, "unknown key 'viewz' in source (valid: "),
         ("    views: {cam: frontal}\n", 5, "camera 'cam': 'frontal' is not a canonical view"),
         ("    domain: space\n", 5, "domain 'space' is not one of real, sim, human"),
-        ("    weight: heavy\n", 5, "weight must be"),
-        ("    weight: 0\n", 2, "weight must be positive"),
-        ("    task_keys: lang\n", 5, "task_keys must be a list of strings"),
+        ("    weight: heavy\n", 5, "weight must be a number, got 'heavy' (a string)"),
+        ("    weight: 0\n", 5, "weight must be positive, got 0"),
+        ("    weight: .inf\n", 5, "weight must be a finite number, got inf"),
+        ("    weight: .nan\n", 5, "weight must be a finite number, got nan"),
+        ("    task_keys: lang\n", 5, "task_keys must be a list of strings, got 'lang' (a string)"),
+        ("    task_keys:\n      - lang\n      - 3\n", 7, "task_keys must be a list of strings; item 2 is 3 (a number)"),
+        ("    task: [1, 2]\n", 5, "task must be a string, got [1, 2] (a list)"),
+        ("    task_variants: {pick: [1, 2]}\n", 5, "task_variants must be a list of strings; item 1 is 1 (a number)"),
+        ("    ? [x]\n    : 1\n", 5, "keys of source must be strings, got ['x'] (a list)"),
+        ("    views: {? [x] : top}\n", 5, "a key of views must be a string, got ['x'] (a list)"),
+        ("    views: {cam: {? [x] : 1}}\n", 5, "found unhashable key"),
         ("    name: again\n", 5, "duplicate key 'name' in source"),
     ],
 )
@@ -58,7 +69,30 @@ def test_mistakes_name_file_and_line(tmp_path, body, line, message):
     with pytest.raises(CatalogError) as err:
         load_catalog(path)
     assert str(err.value).startswith(f"{path}:{line}: ")
-    assert message in str(err.value)
+    assert message in str(err.value) and str(err.value).count(str(path)) == 1
+
+
+def test_splits_type_errors_and_latin1_files_name_file_and_line_once(tmp_path):
+    path = write(tmp_path, "splits: {val: x}\nsources:\n  - name: a\n    format: raw_video\n    root: data\n")
+    with pytest.raises(CatalogError) as err:
+        load_catalog(path)
+    assert str(err.value) == f"{path}:1: splits.val must be a number, got 'x' (a string)"
+    path.write_bytes("sources:\n  - name: a\n    format: raw_video\n    task: caf\u00e9\n".encode("latin-1"))
+    with pytest.raises(CatalogError) as err:
+        load_catalog(path)
+    assert str(err.value) == f"{path}:4: not UTF-8 text (byte 0xe9); save the catalog as UTF-8"
+
+
+def test_infinite_weight_is_refused_on_the_command_line_too(tmp_path):
+    with pytest.raises(ValueError, match="weight must be a positive finite number, got inf"):
+        SourceSpec(name="a", format="raw_video", root=tmp_path, weight=float("inf"))
+
+
+def test_printed_errors_keep_their_brackets(tmp_path):
+    path = write(tmp_path, "sources:\n  - name: A B\n    format: raw_video\n    root: data\n")
+    result = CliRunner().invoke(app, ["ingest", "--catalog", str(path), "-c", str(tmp_path / "corpus")])
+    assert result.exit_code == 2
+    assert "source name 'A B' must match ^[a-z0-9][a-z0-9_.-]*$" in result.output
 
 
 def test_missing_root_missing_key_bad_yaml_and_duplicates(tmp_path):

@@ -13,6 +13,7 @@ sources:
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -34,6 +35,17 @@ SOURCE_KEYS = {f.name for f in fields(SourceSpec)} | {"generate"}
 REQUIRED_KEYS = ("name", "format", "root")
 CHOICES = {"format": SOURCE_FORMATS, "domain": DOMAINS, "outcome": OUTCOMES}
 METAWORLD_KEYS = {f.name for f in fields(MetaworldConfig)}
+NUMBER = (int, float)
+KINDS = {bool: "a boolean", int: "a number", float: "a number", str: "a string", list: "a list", dict: "a mapping"}
+
+
+def _kind(value: Any) -> str:
+    """What a YAML value is, in the words of the catalog's documentation."""
+    return "null" if value is None else KINDS.get(type(value), type(value).__name__)
+
+
+def _expected(kind: type | tuple[type, ...]) -> str:
+    return " or ".join(dict.fromkeys(KINDS[k] for k in (kind if isinstance(kind, tuple) else (kind,))))
 
 
 @dataclass(frozen=True)
@@ -55,7 +67,11 @@ class _Reader:
         return CatalogError(f"{self.path}:{node.start_mark.line + 1}: {message}")
 
     def value(self, node: yaml.Node) -> Any:
-        return self._constructor.construct_object(node, deep=True)
+        try:
+            return self._constructor.construct_object(node, deep=True)
+        except yaml.MarkedYAMLError as exc:  # e.g. a list or mapping used as a key
+            mark = exc.problem_mark or node.start_mark
+            raise CatalogError(f"{self.path}:{mark.line + 1}: {exc.problem}") from exc
 
     def mapping(self, node: yaml.Node, what: str, allowed: set[str]) -> dict[str, tuple[yaml.Node, yaml.Node]]:
         if not isinstance(node, yaml.MappingNode):
@@ -63,6 +79,8 @@ class _Reader:
         out = {}
         for key_node, value_node in node.value:
             key = self.value(key_node)
+            if not isinstance(key, str):
+                raise self.error(key_node, f"keys of {what} must be strings, got {key!r} ({_kind(key)})")
             if key not in allowed:
                 raise self.error(key_node, f"unknown key {key!r} in {what} (valid: {', '.join(sorted(allowed))})")
             if key in out:
@@ -73,20 +91,34 @@ class _Reader:
     def typed(self, node: yaml.Node, kind: type | tuple[type, ...], what: str) -> Any:
         value = self.value(node)
         if not isinstance(value, kind) or isinstance(value, bool) and kind is not bool:
-            raise self.error(node, f"{what} must be {getattr(kind, '__name__', kind)}, got {value!r}")
+            raise self.error(node, f"{what} must be {_expected(kind)}, got {value!r} ({_kind(value)})")
+        return value
+
+    def number(self, node: yaml.Node, what: str) -> float:
+        value = float(self.typed(node, NUMBER, what))
+        if not math.isfinite(value):
+            raise self.error(node, f"{what} must be a finite number, got {value}")
         return value
 
     def str_list(self, node: yaml.Node, what: str) -> list[str]:
         value = self.value(node)
-        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-            raise self.error(node, f"{what} must be a list of strings")
+        if not isinstance(value, list):
+            raise self.error(node, f"{what} must be a list of strings, got {value!r} ({_kind(value)})")
+        for i, item in enumerate(value):
+            if not isinstance(item, str):
+                raise self.error(
+                    node.value[i], f"{what} must be a list of strings; item {i + 1} is {item!r} ({_kind(item)})"
+                )
         return value
 
     def str_mapping(self, node: yaml.Node, what: str) -> dict[str, str]:
-        value = self.value(node)
-        if not isinstance(value, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in value.items()):
-            raise self.error(node, f"{what} must map strings to strings")
-        return value
+        if not isinstance(node, yaml.MappingNode):
+            raise self.error(node, f"{what} must map strings to strings, got {_kind(self.value(node))}")
+        out = {}
+        for key_node, value_node in node.value:
+            key = self.typed(key_node, str, f"a key of {what}")
+            out[key] = self.typed(value_node, str, f"{what} {key!r}")
+        return out
 
 
 def _resolve_root(raw: str, catalog_dir: Path) -> Path:
@@ -131,17 +163,20 @@ def _source(reader: _Reader, node: yaml.Node, roots: dict[str, Path]) -> tuple[S
                     )
             kwargs[key] = views
         elif key == "task_variants":
-            value = reader.value(value_node)
-            if not isinstance(value, dict) or not all(
-                isinstance(k, str) and isinstance(v, list) and all(isinstance(t, str) for t in v)
-                for k, v in value.items()
-            ):
+            if not isinstance(value_node, yaml.MappingNode):
                 raise reader.error(value_node, "task_variants must map a task to a list of paraphrases")
-            kwargs[key] = value
+            kwargs[key] = {
+                reader.typed(task_node, str, "a task of task_variants"): reader.str_list(
+                    paraphrases, "the paraphrases of a task in task_variants"
+                )
+                for task_node, paraphrases in value_node.value
+            }
         elif key == "task_keys":
             kwargs[key] = tuple(reader.str_list(value_node, key))
         elif key == "weight":
-            kwargs[key] = float(reader.typed(value_node, (int, float), key))
+            kwargs[key] = reader.number(value_node, key)
+            if kwargs[key] <= 0:
+                raise reader.error(value_node, f"weight must be positive, got {kwargs[key]:g}")
         else:
             kwargs[key] = reader.typed(value_node, str, key)
             if key in CHOICES and kwargs[key] not in CHOICES[key]:
@@ -164,9 +199,15 @@ def load_catalog(path: Path, roots: dict[str, Path] | None = None) -> Catalog:
     """Parse and check a catalog; `roots` replaces the root of the sources it names (e.g. a local copy)."""
     roots = {name: Path(p).expanduser().resolve() for name, p in (roots or {}).items()}
     try:
-        document = yaml.compose(path.read_text(), Loader=yaml.SafeLoader)
+        data = path.read_bytes()
+        document = yaml.compose(data.decode("utf-8"), Loader=yaml.SafeLoader)
     except OSError as exc:
         raise CatalogError(f"{path}: cannot read catalog ({exc})") from exc
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise CatalogError(
+            f"{path}:{line}: not UTF-8 text (byte 0x{data[exc.start]:02x}); save the catalog as UTF-8"
+        ) from exc
     except yaml.MarkedYAMLError as exc:
         line = exc.problem_mark.line + 1 if exc.problem_mark else 0
         raise CatalogError(f"{path}:{line}: invalid YAML ({exc.problem})") from exc
@@ -192,10 +233,9 @@ def load_catalog(path: Path, roots: dict[str, Path] | None = None) -> Catalog:
     if "splits" in top:
         node = top["splits"][1]
         entries = reader.mapping(node, "splits", {"val", "test"})
+        fractions = {k: reader.number(v, f"splits.{k}") for k, (_, v) in entries.items()}
         try:
-            splits = SplitFractions(
-                **{k: float(reader.typed(v, (int, float), f"splits.{k}")) for k, (_, v) in entries.items()}
-            )
+            splits = SplitFractions(**fractions)
         except ValueError as exc:
             raise reader.error(node, str(exc)) from exc
     return Catalog(path, specs, splits, generators)

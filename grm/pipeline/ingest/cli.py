@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.markup import escape
 from rich.table import Table
 
 from grm.console import console, exit_on
@@ -88,7 +89,7 @@ def _report(corpus: Corpus, results: list[SourceResult], strict: bool) -> None:
     run = Table("source", "result", "usable", "quarantined", "note", title="This run")
     for r in results:
         style = {"failed": "red", "up to date": "dim"}.get(r.state, "green")
-        run.add_row(r.name, f"[{style}]{r.state}[/]", str(r.ok), str(r.quarantined), r.error or "")
+        run.add_row(r.name, f"[{style}]{r.state}[/]", str(r.ok), str(r.quarantined), escape(r.error or ""))
     console.print(run)
     if corpus.has(EPISODES):
         print_summary(summarize(corpus.read(EPISODES)), console, f"Corpus {corpus.root}")

@@ -76,6 +76,20 @@ def test_reader_returns_the_source_pixels_resized_like_video(images, tmp_path):
         reader.read([36])
 
 
+def test_keyframe_proposals_and_eval_read_image_episodes_unchanged(images, tmp_path):
+    from grm.annotate.signals import VISUAL_SIZE, episode_signals
+    from grm.eval.perspectives import load_episode_frames
+
+    corpus = Corpus(tmp_path / "corpus")
+    ingest(corpus, [spec(images)], IngestOptions(verify="header"))
+    episode = rows(corpus)["episode_000001"]
+    signals = episode_signals(episode, {"gripper_key": "action[0]"})
+    assert signals.visual.shape == (24, 2 * VISUAL_SIZE * VISUAL_SIZE) and signals.gripper.tolist() == [1.0] * 24
+    loaded = load_episode_frames(episode, [3, 12], None)  # its picture size probes the first view
+    assert loaded.pictures["wrist"].shape == (2, 48, 64, 3)
+    assert_shows(loaded.pictures["wrist"][1], 12, 3)
+
+
 def test_command_line_ingest_to_frames_stores_the_source_pictures(images, tmp_path):
     corpus = tmp_path / "corpus"
     runner = CliRunner()

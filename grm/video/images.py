@@ -46,6 +46,10 @@ class ImageRows:
         return round(self.to_timestamp * self.fps)
 
 
+def _holds_images(kind: pa.DataType) -> bool:
+    return pa.types.is_binary(kind) or pa.types.is_struct(kind) and kind.get_field_index("bytes") >= 0
+
+
 def _open(path: str) -> pq.ParquetFile:
     try:
         return pq.ParquetFile(path)
@@ -57,22 +61,19 @@ def _open(path: str) -> pq.ParquetFile:
 
 def _row_groups(parquet: pq.ParquetFile, first: int, last: int) -> tuple[list[int], int]:
     """The row groups holding file rows first..last, and the file row where the first of them starts."""
-    groups, offset, begin = [], 0, None
-    for g in range(parquet.metadata.num_row_groups):
-        n = parquet.metadata.row_group(g).num_rows
-        if offset + n > first and offset <= last:
-            groups.append(g)
-            begin = offset if begin is None else begin
-        offset += n
-    if last >= offset:
-        raise VideoDecodeError(f"holds {offset} rows, fewer than the {last + 1} the episode needs")
-    return groups, begin or 0
+    sizes = np.array([parquet.metadata.row_group(g).num_rows for g in range(parquet.metadata.num_row_groups)])
+    ends = np.cumsum(sizes)
+    if not sizes.size or last >= ends[-1]:
+        raise VideoDecodeError(f"holds {ends[-1] if sizes.size else 0} rows, fewer than the {last + 1} needed")
+    lo, hi = (int(np.searchsorted(ends, row, side="right")) for row in (first, last))
+    return list(range(lo, hi + 1)), int(ends[lo] - sizes[lo])
 
 
 def _read_rows(rows: ImageRows, wanted: np.ndarray) -> tuple[pa.Array, np.ndarray | None, int]:
     """(encoded images, frame_index values or None, file row of their first element) covering `wanted`."""
     parquet = _open(rows.path)
-    if rows.column not in parquet.schema_arrow.names:
+    schema = parquet.schema_arrow
+    if rows.column not in schema.names or not _holds_images(schema.field(rows.column).type):
         raise VideoDecodeError(f"{rows.path}: no image column {rows.column!r}")
     columns = [rows.column] + (["frame_index"] if "frame_index" in parquet.schema_arrow.names else [])
     try:
@@ -83,19 +84,15 @@ def _read_rows(rows: ImageRows, wanted: np.ndarray) -> tuple[pa.Array, np.ndarra
     except (OSError, pa.ArrowException) as exc:
         raise VideoDecodeError(f"{rows.path}: cannot read column {rows.column!r} ({exc})") from exc
     images = table.column(rows.column).combine_chunks()
-    if pa.types.is_struct(images.type):  # the Hugging Face `Image` feature: {bytes, path}
+    if pa.types.is_struct(images.type):  # the Hugging Face `Image` feature: {bytes, path}; lerobot embeds bytes
         images = images.field("bytes")
     frame_index = table.column("frame_index").to_numpy() if "frame_index" in columns else None
     return images, frame_index, begin
 
 
-def _holds_images(kind: pa.DataType) -> bool:
-    return pa.types.is_binary(kind) or pa.types.is_struct(kind) and kind.get_field_index("bytes") >= 0
-
-
 def decode_image(data: bytes | None, where: str) -> av.VideoFrame:
     if not data:
-        raise VideoDecodeError(f"{where}: no image bytes")
+        raise VideoDecodeError(f"{where}: no image bytes (only pictures embedded in the rows are read)")
     image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
     if image is None:
         raise VideoDecodeError(f"{where}: not a decodable PNG/JPEG image")
@@ -138,6 +135,6 @@ def probe_image_file(path: str) -> VideoProbe:
     for field in parquet.schema_arrow:
         if _holds_images(field.type):
             rows = parquet.metadata.num_rows
-            probe = probe_image_rows(ImageRows(path, field.name, 0.0, min(rows, 1), 1.0))
+            probe = probe_image_rows(ImageRows(path, field.name, 0.0, min(rows, 1), 1.0))  # the first row only
             return VideoProbe(rows, None, probe.width, probe.height)
     raise VideoDecodeError(f"{path}: no image column")

@@ -76,6 +76,17 @@ def test_reader_returns_the_source_pixels_resized_like_video(images, tmp_path):
         reader.read([36])
 
 
+def test_rows_are_found_across_row_groups(images, tmp_path):
+    root = shutil.copytree(images, tmp_path / "ds")
+    pq.write_table(pq.read_table(root / DATA_FILE), root / DATA_FILE, row_group_size=7)
+    corpus = Corpus(tmp_path / "corpus")
+    ingest(corpus, [spec(root)], IngestOptions(verify="header"))
+    episode = rows(corpus)["episode_000001"]  # rows 30..53: row groups 4 to 7
+    frames = FrameReader(episode).read([23, 0, 6, 7, 13], views=["top"])["top"]
+    for image, frame in zip(frames, [23, 0, 6, 7, 13], strict=True):
+        np.testing.assert_array_equal(image, pattern(frame, 2))
+
+
 def test_keyframe_proposals_and_eval_read_image_episodes_unchanged(images, tmp_path):
     from grm.annotate.signals import VISUAL_SIZE, episode_signals
     from grm.eval.perspectives import load_episode_frames
@@ -145,6 +156,9 @@ def test_camera_mapping_errors_name_the_cameras(images, tmp_path):
         lerobot_candidates(spec(renamed))
     with pytest.raises(SourceError, match=r"no camera 'observation.images.side' \(cameras: \['observation.images"):
         lerobot_candidates(spec(images, views={"observation.images.side": "top"}))
+    (renamed / "meta/info.json").write_text(info.replace('"dtype": "image"', '"dtype": "float32"'))
+    with pytest.raises(SourceError, match=r"ds: the dataset has no camera \(no video or image feature in meta/info"):
+        lerobot_candidates(spec(renamed))
 
 
 def test_dataset_converted_by_lerobot_has_no_tasks_column_and_reads_tasks_from_task_index(images, tmp_path):

@@ -171,7 +171,7 @@ def _camera_source(meta, root: Path, ep: dict[str, Any], camera: str, fact: dict
     """The episode's window of the camera's video file, or of the data parquet for a camera stored as images."""
     fps = float(meta.fps)
     if camera in meta.image_keys:
-        first, rows = (fact["first_row"], fact["rows"]) if fact else (0, 0)
+        first, rows = (fact["first_row"], fact["rows"]) if fact else (0, 0)  # no rows: quarantined anyway
         data_file = meta.data_path.format(chunk_index=ep["data/chunk_index"], file_index=ep["data/file_index"])
         return ImageRows(str(root / data_file), camera, first / fps, (first + rows) / fps, fps)
     video_file = meta.video_path.format(

@@ -84,6 +84,7 @@ def test_the_wheel_installs_only_the_grm_name(tmp_path):
     for package in AREAS:
         assert f"grm/{package}/__init__.py" in names
     assert "grm/train/configs/fsdp.yaml" in names  # data folders ship inside the package
+    assert {"grm/annotate/web/static/review.js", "grm/annotate/web/templates/episode.html"} <= set(names)
     unpacked = tmp_path / "site"
     zipfile.ZipFile(wheel).extractall(unpacked)
     check = "import grm, grm.pipeline, grm.train, grm.eval, grm.annotate, grm.cli; print(grm.__file__)"

@@ -12,8 +12,9 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
+from grm.annotate.web.config import ServeConfig
 from grm.annotations import AnnotationError, AnnotationStore
-from grm.cli_options import CorpusOpt
+from grm.cli_options import CorpusOpt, options
 from grm.console import console, exit_on
 from grm.contracts import ContractError
 from grm.corpus import Corpus
@@ -113,25 +114,13 @@ def export(corpus: CorpusOpt, out: Annotated[Path, typer.Option(help="Folder for
 @annotate_app.command()
 def accept(corpus: CorpusOpt, episode: EpisodeArg, author: AuthorOpt = None, note: NoteOpt = "") -> None:
     """Accept the episode's current keyframes (a proposal, or the dataset's when nothing was decided yet)."""
-    from grm.annotate.workflow import usable_episodes
-    from grm.segments import keyframes_from_segments
+    from grm.annotate.workflow import keyframes_to_accept, usable_episodes
 
     with opened(corpus) as (target, store):
         episodes = usable_episodes(target)
         if episode not in episodes:
             raise AnnotationError(f"no usable episode {episode!r} in {target.root}")
-        head = store.head(episode)
-        if head is None and episodes[episode]["dataset_keyframes"]:
-            keyframes, names = keyframes_from_segments(
-                episodes[episode]["dataset_keyframes"], episodes[episode]["n_frames"]
-            )
-            origin = f"import:{episodes[episode]['keyframes_source']}"
-        elif head is None or head.status == "rejected":
-            raise AnnotationError(
-                f"{episode}: nothing to accept ({'rejected' if head else 'no keyframes yet'}); use `set`"
-            )
-        else:
-            keyframes, names, origin = head.keyframes, head.names, head.origin
+        keyframes, names, origin = keyframes_to_accept(episodes[episode], store.head(episode))
         decision = store.record(episode, keyframes, names, "accepted", _author(author), episodes[episode]["n_frames"],
                                 note=note, origin=origin)  # fmt: skip
     _print_decision("accepted", decision)
@@ -224,7 +213,7 @@ def review(
     serve: Annotated[bool, typer.Option(help="Serve the recording to a browser (Rerun web viewer).")] = False,
 ) -> None:
     """Write a Rerun recording of an episode: views, signals, proposed/accepted/dataset keyframes and Phi(t)."""
-    from grm.annotate.review import write_review
+    from grm.annotate.review import review_lanes, write_review
     from grm.annotate.signals import episode_signals, signal_columns
     from grm.annotate.workflow import review_queue, usable_episodes
 
@@ -239,21 +228,11 @@ def review(
         if episode not in episodes:
             raise AnnotationError(f"no usable episode {episode!r} in {target.root} (give one, or --next)")
         row = episodes[episode]
-        lanes: dict = {}
-        proposals = [d for d in store.history(episode) if d.status == "proposed"]
-        if proposals:
-            lanes["proposed"] = proposals[-1]
-        accepted = [d for d in store.history(episode) if d.status == "accepted"]
-        if accepted:
-            lanes["accepted"] = accepted[-1]
-        if row["dataset_keyframes"]:
-            from grm.segments import keyframes_from_segments
-
-            try:
-                keyframes, names = keyframes_from_segments(row["dataset_keyframes"], row["n_frames"])
-                lanes["dataset"] = {"keyframes": keyframes, "names": names, "note": row["keyframes_source"]}
-            except ValueError as exc:
-                console.print(f"dataset keyframes not shown: {exc}")
+        try:
+            lanes = review_lanes(row, store.history(episode))
+        except ValueError as exc:  # the dataset's keyframes do not fit the episode: review the others
+            console.print(f"dataset keyframes not shown: {exc}")
+            lanes = review_lanes({**row, "dataset_keyframes": None}, store.history(episode))
         source, key = episode.split(":", 1)
         path = out or target.root / "reviews" / source / f"{key}.rrd"
         signals = episode_signals(row, signal_columns(target).get(row["source"], {}))
@@ -301,6 +280,21 @@ def evaluate(
         table.add_row(source, str(s["episodes"]), f"{s['precision']:.2f}", f"{s['recall']:.2f}", str(s["proposed"]),
                       str(s["true"]))  # fmt: skip
     console.print(table if scores else "no episode has both a proposal and dataset keyframes")
+
+
+@annotate_app.command()
+@options(config=ServeConfig)
+def serve(corpus: CorpusOpt, config: ServeConfig) -> None:
+    """Review and correct keyframes in a browser: episode list, embedded Rerun viewer, one key per decision."""
+    import uvicorn
+
+    from grm.annotate.web.app import create_app
+
+    with exit_on(*ERRORS):
+        web = create_app(corpus, config)
+    link = f"http://{config.host}:{config.port}/" + (f"?token={config.token}" if config.token else "")
+    console.print(f"reviewing {corpus} at {link}", soft_wrap=True)
+    uvicorn.run(web, host=config.host, port=config.port, log_level="warning")
 
 
 def register(app: typer.Typer) -> None:

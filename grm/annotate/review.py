@@ -13,6 +13,7 @@ from grm.annotate.propose import visual_energy
 from grm.annotate.signals import EpisodeSignals
 from grm.annotations import Decision
 from grm.frame_store import encode_jpeg, target_size
+from grm.segments import keyframes_from_segments
 from grm.video import FrameReader, probe_video
 
 APPLICATION = "grm_review"
@@ -24,7 +25,12 @@ def progress_curve(keyframes: list[int], n_frames: int) -> np.ndarray:
     return np.interp(np.arange(n_frames), keyframes, np.arange(n + 1) / n)
 
 
-def review_blueprint(views: list[str]) -> rrb.Blueprint:
+def review_blueprint(views: list[str], web: bool = False) -> rrb.Blueprint:
+    """Views left, lanes and plots right; `web`: paused on the frame timeline, time panel open for scrubbing."""
+    panels = []
+    if web:
+        panels = [rrb.TimePanel(state="expanded", timeline="frame", play_state="paused"),
+                  rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed")]  # fmt: skip
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Grid(*[rrb.Spatial2DView(origin=f"views/{v}", name=v) for v in views]),
@@ -36,7 +42,8 @@ def review_blueprint(views: list[str]) -> rrb.Blueprint:
             ),
             column_shares=[3, 2],
         ),
-        collapse_panels=True,
+        *panels,
+        collapse_panels=not web,
     )
 
 
@@ -65,6 +72,30 @@ def log_keyframes(rec: rr.RecordingStream, kind: str, keyframes: list[int], name
     )
 
 
+def plotted_signals(signals: EpisodeSignals) -> dict[str, np.ndarray]:
+    """What the review plots per frame: visual change energy, gripper opening, end-effector speed."""
+    plotted = {"visual_change": visual_energy(signals.visual, signals.fps)[0]}
+    if signals.gripper is not None:
+        plotted["gripper"] = signals.gripper
+    if signals.ee_position is not None:
+        position = signals.ee_position
+        plotted["ee_speed"] = np.linalg.norm(np.diff(position, axis=0, prepend=position[:1]), axis=1) * signals.fps
+    return plotted
+
+
+def review_lanes(episode: dict[str, Any], history: list[Decision]) -> dict[str, Decision | dict]:
+    """The keyframe sets a review shows: the latest proposal, the latest accepted decision, the dataset's."""
+    lanes: dict[str, Decision | dict] = {}
+    for status, lane in (("proposed", "proposed"), ("accepted", "accepted")):
+        found = [d for d in history if d.status == status]
+        if found:
+            lanes[lane] = found[-1]
+    if episode["dataset_keyframes"]:
+        keyframes, names = keyframes_from_segments(episode["dataset_keyframes"], episode["n_frames"])
+        lanes["dataset"] = {"keyframes": keyframes, "names": names, "note": episode["keyframes_source"]}
+    return lanes
+
+
 def write_review(
     path: Path,
     episode: dict[str, Any],
@@ -72,13 +103,14 @@ def write_review(
     decisions: dict[str, Decision | dict],
     size: int = 256,
     stride: int = 1,
+    web: bool = False,
 ) -> Path:
     """Write the recording; `decisions` maps a lane name (proposed, accepted, dataset) to its keyframes."""
     fps, n = episode["fps"], episode["n_frames"]
     path.parent.mkdir(parents=True, exist_ok=True)
     rec = rr.RecordingStream(APPLICATION, recording_id=episode["episode_id"])
     rec.save(path)
-    rec.send_blueprint(review_blueprint(episode["views"]))
+    rec.send_blueprint(review_blueprint(episode["views"], web))
     frames = list(range(0, n, stride))
     reader = FrameReader(episode)
     for video in episode["videos"]:
@@ -89,13 +121,8 @@ def write_review(
             _set_frame(rec, frame, fps)
             rec.log(f"views/{video['view']}", rr.EncodedImage(contents=encode_jpeg(image, 85), media_type="image/jpeg"))
     index = [rr.TimeColumn("frame", sequence=np.arange(n)), rr.TimeColumn("time", duration=np.arange(n) / fps)]
-    energy, _ = visual_energy(signals.visual, fps)
-    rec.send_columns("signals/visual_change", indexes=index, columns=rr.Scalars.columns(scalars=energy))
-    if signals.gripper is not None:
-        rec.send_columns("signals/gripper", indexes=index, columns=rr.Scalars.columns(scalars=signals.gripper))
-    if signals.ee_position is not None:
-        speed = np.linalg.norm(np.diff(signals.ee_position, axis=0, prepend=signals.ee_position[:1]), axis=1) * fps
-        rec.send_columns("signals/ee_speed", indexes=index, columns=rr.Scalars.columns(scalars=speed))
+    for name, values in plotted_signals(signals).items():
+        rec.send_columns(f"signals/{name}", indexes=index, columns=rr.Scalars.columns(scalars=values))
     for kind, decision in decisions.items():
         if isinstance(decision, Decision):
             note = f"({decision.status} by {decision.author}, decision {decision.id})"

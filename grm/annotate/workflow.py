@@ -34,6 +34,17 @@ def usable_episodes(corpus: Corpus) -> dict[str, dict[str, Any]]:
     return {e["episode_id"]: e for e in episodes.filter(pc.equal(episodes.column("status"), "ok")).to_pylist()}
 
 
+def keyframes_to_accept(episode: dict[str, Any], decision: Decision | None) -> tuple[list[int], list[str], str]:
+    """What accepting shows: the decision's keyframes, or the dataset's where nothing was decided yet."""
+    if decision is None and episode["dataset_keyframes"]:
+        keyframes, names = keyframes_from_segments(episode["dataset_keyframes"], episode["n_frames"])
+        return keyframes, names, f"import:{episode['keyframes_source']}"
+    if decision is None or decision.status == "rejected":
+        why = "rejected" if decision else "no keyframes yet"
+        raise AnnotationError(f"{episode['episode_id']}: nothing to accept ({why}); set them first")
+    return decision.keyframes, decision.names, decision.origin
+
+
 def propose_episode(episode: dict[str, Any], columns: dict, min_confidence: float, max_segments: int | None) -> dict:
     """Worker task: one episode's proposal (or why there is none)."""
     try:

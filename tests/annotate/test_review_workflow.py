@@ -111,7 +111,7 @@ def test_an_annotator_goes_from_nothing_to_every_episode_accepted(corpus):
         "annotate", "reject", "-c", root, "cups:episode_001", "--note", "boundary in the wrong place", "--author", "bob"
     )
     refused = runner.invoke(app, ["annotate", "accept", "-c", str(root), "cups:episode_001"])
-    assert refused.exit_code == 2 and "nothing to accept (rejected); use `set`" in refused.output
+    assert refused.exit_code == 2 and "nothing to accept (rejected); set them first" in refused.output
     bad = runner.invoke(app, ["annotate", "set", "-c", str(root), "cups:episode_001", "--keyframes", "0,70",
                               "--names", "all"])  # fmt: skip
     assert bad.exit_code == 2 and "must lie in the episode's frames 0..59" in bad.output

@@ -7,12 +7,12 @@ BIN := $(VENV)/bin
 DEMO_CORPUS ?= corpora/demo
 DEMO_RUN ?= runs/demo-compact
 
-.PHONY: demo test bench clean
+.PHONY: demo test bench clean browser screenshots
 
 $(BIN)/.installed: pyproject.toml
 	@test -x $(BIN)/python || { py=$$(scripts/find-python.sh) && "$$py" -m venv $(VENV); }
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[dev,sim,ray]"
+	$(BIN)/python -m pip install --quiet -e ".[dev,sim,ray,annotate-web]"
 	@touch $@
 
 # The main job: every stage, on the embedded default, ending with the evaluation report on held-out episodes.
@@ -33,9 +33,17 @@ demo: $(BIN)/.installed
 	$(BIN)/grm eval trap --out $(DEMO_CORPUS)/reports/semantic-trap
 	$(BIN)/grm eval report --corpus $(DEMO_CORPUS) --run $(DEMO_RUN) --out $(DEMO_CORPUS)/reports/eval
 
-test: $(BIN)/.installed
+test: $(BIN)/.installed browser
 	$(BIN)/ruff check .
 	$(BIN)/pytest
+
+# Debian's chromium for the browser tests of `grm annotate serve` (apt-get; nothing to do once installed).
+browser:
+	@scripts/install-browser.sh
+
+# The screenshots in docs/annotation.md, taken by the browser test.
+screenshots: $(BIN)/.installed browser
+	GRM_SCREENSHOTS=docs/images $(BIN)/pytest -q tests/annotate/test_web_browser.py
 
 bench: $(BIN)/.installed
 	$(BIN)/python -m bench.ingest

@@ -12,15 +12,11 @@ from grm.annotate.workflow import export_accepted, import_dataset_keyframes, imp
 from grm.annotations import AnnotationError, AnnotationStore
 from grm.cli import app
 from grm.contracts import KEYFRAMES
-from grm.corpus import Corpus
 from grm.pipeline.frames import FramesConfig, build_frames
-from grm.pipeline.ingest.run import IngestOptions, ingest
-from grm.pipeline.ingest.source import SourceSpec
 from grm.pipeline.keyframes import build_keyframes
 from grm.pipeline.pairs.config import PairConfig
 from grm.pipeline.pairs.stage import build_pairs
 from grm.pipeline.sample import ChunkSizes, SampleConfig, build_states
-from tests.builders import build_raw
 
 runner = CliRunner()
 
@@ -29,15 +25,6 @@ def run(*args):
     result = runner.invoke(app, [str(a) for a in args])
     assert result.exit_code == 0, result.output
     return result.output
-
-
-@pytest.fixture
-def corpus(tmp_path):
-    raw = build_raw(tmp_path / "raw", {"episode_000": 40, "episode_001": 60})
-    corpus = Corpus(tmp_path / "corpus")
-    views = {"cam_high": "top", "cam_left_wrist": "wrist"}
-    ingest(corpus, [SourceSpec(name="cups", format="raw_video", root=raw, views=views)], IngestOptions())
-    return corpus
 
 
 def chunks(path):

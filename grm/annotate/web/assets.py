@@ -10,6 +10,7 @@ from the same rerun version.
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -50,11 +51,13 @@ def viewer_assets(folder: Path | None = None) -> Path:
         return folder
     partial = folder.with_name(folder.name + f".partial-{os.getpid()}")
     partial.mkdir(parents=True, exist_ok=True)
-    subprocess.run([sys.executable, "-c", _EXTRACT, str(partial), *VIEWER_FILES], check=True, timeout=300,
-                   capture_output=True)  # fmt: skip
     try:
+        subprocess.run([sys.executable, "-c", _EXTRACT, str(partial), *VIEWER_FILES], check=True, timeout=300,
+                       capture_output=True)  # fmt: skip
         partial.replace(folder)
     except OSError:  # another server extracted it meanwhile
         if not all((folder / name).is_file() for name in VIEWER_FILES):
             raise
+    finally:
+        shutil.rmtree(partial, ignore_errors=True)
     return folder

@@ -1,6 +1,13 @@
 // The episode page: follows the viewer's time, turns keys into decisions, and shows everyone's decisions.
 (() => {
-  const page = { state: JSON.parse(document.getElementById("state").textContent), frame: 0, timeline: "frame", signals: null };
+  const page = {
+    state: JSON.parse(document.getElementById("state").textContent),
+    frame: 0,
+    timeline: "frame",
+    signals: null,
+    lastEvent: null,
+    poll: true,
+  };
   const $ = (id) => document.getElementById(id);
   const n = page.state.episode.n_frames, fps = page.state.episode.fps;
   const api = "/api/episodes/" + encodeURIComponent(page.state.episode.episode_id);
@@ -24,6 +31,7 @@
   // The viewer's API boundary: every event the embedded Rerun viewer sends comes through here.
   function viewerEvent(json) {
     const event = typeof json === "string" ? JSON.parse(json) : json;
+    page.lastEvent = event.type;
     if (event.type === "timeline_change") page.timeline = event.timeline;
     if (event.type !== "time_update" && event.type !== "timeline_change") return;
     // the `frame` timeline counts frames; `time` is a duration in nanoseconds
@@ -117,7 +125,7 @@
   // other annotators' decisions show up without a reload: the last one wins the view
   async function poll() {
     try {
-      const response = await fetch(api);
+      const response = page.poll ? await fetch(api) : { ok: false };
       if (response.ok) {
         const fresh = await response.json();
         const seen = page.state.head ? page.state.head.id : null;

@@ -16,6 +16,24 @@ import pyarrow.parquet as pq
 PARQUET_OPTIONS = {"compression": "zstd", "compression_level": 3}
 
 
+def _umask() -> int:
+    """The process's umask, read without changing it where Linux says it (os.umask can only set it)."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    except OSError:
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def give_default_mode(path: Path) -> None:
+    """The permissions a plain open() would have given `path` (for writers that create files 0600)."""
+    os.chmod(path, 0o666 & ~_umask())
+
+
 @contextmanager
 def atomic_path(path: Path) -> Iterator[Path]:
     """A temporary file beside `path` to write; fsynced and renamed over `path` when the block ends cleanly."""
@@ -27,6 +45,7 @@ def atomic_path(path: Path) -> Iterator[Path]:
         yield tmp
         with open(tmp, "rb+") as f:
             os.fsync(f.fileno())
+        give_default_mode(tmp)  # after the writer: some (safetensors) replace the file with their own 0600 one
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)

@@ -133,9 +133,11 @@ def report(
     batch_size: BatchOpt = None, seed: SeedOpt = 0,
 ) -> None:  # fmt: skip
     """Everything: metrics.json, report.md (VOC and judgment tables), PNG plots, a Rerun recording per episode."""
-    from grm.eval.report import write_report
+    from grm.eval.report import REPORT_KIND, write_report
+    from grm.output_dir import earlier_files
 
     with exit_on(*_errors()):
+        earlier_files(out, REPORT_KIND)  # refuses a folder it may not replace before the evaluation, not after
         robustness = tuple(int(s) for s in strides.split(",") if s.strip())
         results = _evaluate(corpus, run, split=split, stride=stride, alpha=alpha, eps=eps, no_goal=no_goal,
                             shuffled=shuffled, max_episodes=max_episodes, robustness_strides=robustness,
@@ -160,7 +162,7 @@ def trap(
 
     with exit_on(ValueError):
         results = run_semantic_trap(TrapConfig(gamma=gamma, seeds=seeds, episodes=episodes), seed)
-    write_trap_report(results, out)
+        write_trap_report(results, out)
     for kind, entry in results["rewards"].items():
         learned, optimal = entry["learned"], entry["optimal"]["reaches_goal"]
         console.print(f"{kind:>11}: optimal policy reaches the goal: {optimal}; learned policies reaching it: "

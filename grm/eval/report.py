@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import shutil
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -16,8 +14,9 @@ from grm.eval.frame_choice import DENSITIES
 from grm.eval.recording import write_episode_recording
 from grm.figures import plt, save_png
 from grm.judgment import JUDGMENTS
-from grm.stages import publish_directory
+from grm.output_dir import replace_output
 
+REPORT_KIND = "eval report"
 BREAKDOWN_METHODS = ("fused+consistency", "distance-to-goal")
 CURVE_COLORS = {"incremental": "#8172b2", "forward": "#55a868", "backward": "#c44e52", "fused": "#4c72b0",
                 "fused+consistency": "#000000", "distance-to-goal": "#999999"}  # fmt: skip
@@ -118,19 +117,12 @@ def voc_breakdown(results: dict[str, Any], key: str, methods: tuple[str, ...]) -
 def write_report(results: dict[str, Any], out: Path, plots: int = 6, recordings: int | None = None) -> Path:
     """The report folder: metrics.json, report.md, plots/*.png, recordings/*.rrd (`recordings=None`: every episode).
 
-    Built beside `out` and swapped into place, so a re-run never mixes old and new files.
+    Built beside `out` and moved in over an earlier report only (grm/output_dir.py): other files are never touched.
     """
     if not results["curves"]:
         raise ValueError("a report needs the dense density (its curves, judgments and plots)")
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    build = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    try:
-        _write_report_files(results, build, plots, recordings)
-        publish_directory(build, out)
-    finally:
-        shutil.rmtree(build, ignore_errors=True)
-    return out
+    replace_output(out, REPORT_KIND, lambda folder: _write_report_files(results, folder, plots, recordings))
+    return Path(out)
 
 
 def _write_report_files(results: dict[str, Any], out: Path, plots: int, recordings: int | None) -> None:

@@ -8,6 +8,7 @@ from typing import Any
 
 from grm.atomic import write_atomic
 from grm.figures import plt, save_png
+from grm.output_dir import replace_output
 
 REWARD_COLORS = {"sparse": "#999999", "naive": "#c44e52", "naive+gold": "#dd8452", "shaped": "#4c72b0"}
 
@@ -52,9 +53,12 @@ def trap_markdown(results: dict[str, Any]) -> str:
 
 
 def write_trap_report(results: dict[str, Any], out: Path) -> Path:
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    """trap.json, trap.md and trap.png, replacing an earlier trap report in `out` only (grm/output_dir.py)."""
+    replace_output(out, "eval trap", lambda folder: _write_trap_files(results, folder))
+    return Path(out)
+
+
+def _write_trap_files(results: dict[str, Any], out: Path) -> None:
     plot_trap(results, out / "trap.png")
     write_atomic(out / "trap.json", lambda tmp: tmp.write_text(json.dumps(results, indent=2) + "\n"))
     write_atomic(out / "trap.md", lambda tmp: tmp.write_text(trap_markdown(results) + "\n"))
-    return out

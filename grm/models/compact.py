@@ -18,6 +18,7 @@ import torch.nn.functional as F
 from safetensors.torch import load_file, save_file
 from torch import nn
 
+from grm.atomic import write_atomic
 from grm.models.hop_model import HopModel, write_model_kind
 from grm.models.samples import PairSample
 from grm.vocabulary import CANONICAL_VIEWS, ROLES
@@ -188,7 +189,8 @@ class CompactGRM(nn.Module, HopModel):
         write_model_kind(path, self.kind)
         (path / CONFIG).write_text(json.dumps(asdict(self.config), indent=2) + "\n")
         weights = state_dict if state_dict is not None else self.state_dict()
-        save_file({k: v.contiguous() for k, v in weights.items()}, str(path / WEIGHTS))
+        tensors = {k: v.contiguous() for k, v in weights.items()}
+        write_atomic(path / WEIGHTS, lambda tmp: save_file(tensors, str(tmp)))
 
     @classmethod
     def from_pretrained(cls, path: Path) -> CompactGRM:

@@ -92,7 +92,7 @@ def test_exports_load_and_match_the_pairs(fixture_corpus, tmp_path):
         assert question.count("<image>") == len(item["image"]) and item["task"] in question
         assert all((tmp_path / "authors" / path).exists() for path in item["image"])
         assert -100 <= parse_score(answer) <= 100
-    with pytest.raises(ValueError, match="not empty and holds no earlier grm export"):
+    with pytest.raises(ValueError, match="not empty and holds no grm output"):
         export_hf(fixture_corpus, tmp_path / "authors" / "images")
 
 

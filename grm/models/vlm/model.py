@@ -11,6 +11,7 @@ import numpy as np
 import torch
 from transformers import Qwen2_5_VLForConditionalGeneration, Qwen2_5_VLProcessor
 
+from grm.atomic import give_default_mode
 from grm.models.hop_model import HopModel, write_model_kind
 from grm.models.samples import PairSample
 from grm.models.vlm.grammar import ScoreGrammar
@@ -127,6 +128,8 @@ class VlmGRM(HopModel):
         else:
             self.model.save_pretrained(path, state_dict=state_dict)
         self.processor.save_pretrained(path)
+        for weights in path.glob("*.safetensors"):  # safetensors writes 0600 files
+            give_default_mode(weights)
         write_model_kind(path, self.kind)
         (path / VLM_FILE).write_text(json.dumps(asdict(self.options), indent=2) + "\n")
 

@@ -5,9 +5,8 @@
 
 As in their data, the start and goal references show the first view; BEFORE and
 AFTER show every view the pair keeps (a view or reference the pair masks is
-left out of both the image list and the question). The images are written
-first and the JSON files last, then the export marker: a folder without the
-marker is an interrupted export.
+left out of both the image list and the question). Written beside OUT and
+moved in over an earlier authors export (grm/output_dir.py).
 """
 
 from __future__ import annotations
@@ -19,7 +18,7 @@ from grm.atomic import write_atomic
 from grm.contracts import PAIRS
 from grm.corpus import Corpus
 from grm.frame_store import FrameStore
-from grm.pipeline.export.target import finish_export, prepare_export_dir
+from grm.output_dir import replace_output
 from grm.score_text import format_score
 from grm.stages import upstream_fingerprints
 from grm.vocabulary import VIEW_NAMES
@@ -51,11 +50,14 @@ def _image_path(episode_id: str, view: str, frame: int) -> str:
 
 
 def export_authors(corpus: Corpus, out: Path) -> dict[str, int]:
-    """Write images and one JSON file per split; returns items per split."""
+    """Write images and one JSON file per split (replacing an earlier export in `out`); returns items per split."""
     upstream_fingerprints(corpus, "export")
+    return replace_output(out, "export authors", lambda folder: _write_authors(corpus, folder))
+
+
+def _write_authors(corpus: Corpus, out: Path) -> dict[str, int]:
     store = FrameStore(corpus)
     pairs = corpus.read_shards(PAIRS)
-    prepare_export_dir(out, "authors")
     shown = set(pairs.column("episode_id").to_pylist()) | set(pairs.column("reference_episode_id").to_pylist())
     for episode_id in sorted(shown):
         for (view, frame), data in store.episode(episode_id).items():
@@ -87,6 +89,4 @@ def export_authors(corpus: Corpus, out: Path) -> dict[str, int]:
         )
     for split, rows in items.items():
         write_atomic(out / f"{split}.json", lambda tmp, rows=rows: tmp.write_text(json.dumps(rows, indent=1)))
-    counts = {split: len(rows) for split, rows in items.items()}
-    finish_export(out, "authors", counts)
-    return counts
+    return {split: len(rows) for split, rows in items.items()}

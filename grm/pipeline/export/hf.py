@@ -16,7 +16,7 @@ from grm.contracts import PAIRS
 from grm.corpus import Corpus
 from grm.frame_store import FrameStore
 from grm.frame_store.pair_images import PairImages
-from grm.pipeline.export.target import finish_export, prepare_export_dir
+from grm.output_dir import replace_output
 from grm.stages import upstream_fingerprints
 from grm.vocabulary import ROLES
 
@@ -43,14 +43,17 @@ def _features():
 
 
 def export_hf(corpus: Corpus, out: Path) -> dict[str, int]:
-    """Write the export; returns rows per split."""
+    """Write the export (replacing an earlier one in `out`); returns rows per split."""
+    upstream_fingerprints(corpus, "export")
+    return replace_output(out, "export hf", lambda folder: _write_hf(corpus, folder))
+
+
+def _write_hf(corpus: Corpus, out: Path) -> dict[str, int]:
     import datasets
 
     datasets.disable_progress_bars()
-    upstream_fingerprints(corpus, "export")
     images = PairImages(FrameStore(corpus))
     features = _features()
-    prepare_export_dir(out, "hf")
     written: dict[str, int] = {}
     for i, shard in enumerate(corpus.shard_paths(PAIRS)):
         table = PAIRS.validate(pq.read_table(shard), str(shard))
@@ -64,5 +67,4 @@ def export_hf(corpus: Corpus, out: Path) -> dict[str, int]:
             rows_dataset = datasets.Dataset.from_dict(columns, features=features)
             write_atomic(out / f"{name}-{i:05d}.parquet", lambda tmp, d=rows_dataset: d.to_parquet(str(tmp)))
             written[name] = written.get(name, 0) + len(rows)
-    finish_export(out, "hf", written)
     return written

@@ -8,6 +8,7 @@ from typing import Any
 
 from grm.atomic import write_atomic
 from grm.corpus import Corpus
+from grm.output_dir import replace_output
 from grm.pipeline.stats.numbers import compute_stats
 from grm.pipeline.stats.plots import gap_histogram, grid_heatmap, hop_histogram
 from grm.stages import upstream_fingerprints
@@ -55,12 +56,15 @@ def write_stats(corpus: Corpus, out: Path | None = None) -> Path:
     """Write the report (default CORPUS/reports/stats/) and return its directory."""
     upstream_fingerprints(corpus, "stats")  # refuses stale tables with the command to re-run
     out = out or corpus.root / "reports" / "stats"
-    out.mkdir(parents=True, exist_ok=True)
     stats = compute_stats(corpus)
+    replace_output(out, "stats", lambda folder: _write_stats_files(stats, folder))
+    return out
+
+
+def _write_stats_files(stats: dict[str, Any], out: Path) -> None:
     hop_histogram(stats, out / "hop_histogram.png")
     gap_histogram(stats, out / "gap_histogram.png")
     grid_heatmap(stats["hop_gap_grid"], "Pairs per hop x gap stratum", out / "hop_gap_heatmap.png", "viridis")
     grid_heatmap(stats["shortfall_grid"], "Unmet quota per stratum", out / "shortfall_heatmap.png", "magma")
     write_atomic(out / "stats.json", lambda tmp: tmp.write_text(json.dumps(stats, indent=2) + "\n"))
     write_atomic(out / "stats.md", lambda tmp: tmp.write_text(markdown(stats)))
-    return out

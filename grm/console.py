@@ -42,3 +42,9 @@ def exit_on(*errors: type[BaseException]) -> Iterator[None]:
     except errors as exc:
         print_error(exc)
         raise typer.Exit(2) from exc
+
+
+def print_warning(message: str | None) -> None:
+    """A warning line (nothing for None), never wrapped."""
+    if message:
+        console.print(f"[bold yellow]warning:[/] {message}", soft_wrap=True, highlight=False)

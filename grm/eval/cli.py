@@ -133,11 +133,14 @@ def report(
     batch_size: BatchOpt = None, seed: SeedOpt = 0,
 ) -> None:  # fmt: skip
     """Everything: metrics.json, report.md (VOC and judgment tables), PNG plots, a Rerun recording per episode."""
+    from grm.corpus import Corpus
     from grm.eval.report import REPORT_KIND, write_report
     from grm.output_dir import earlier_files
+    from grm.split_counts import require_split
 
     with exit_on(*_errors()):
         earlier_files(out, REPORT_KIND)  # refuses a folder it may not replace before the evaluation, not after
+        require_split(Corpus(corpus), split)
         robustness = tuple(int(s) for s in strides.split(",") if s.strip())
         results = _evaluate(corpus, run, split=split, stride=stride, alpha=alpha, eps=eps, no_goal=no_goal,
                             shuffled=shuffled, max_episodes=max_episodes, robustness_strides=robustness,

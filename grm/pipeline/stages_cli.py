@@ -8,7 +8,7 @@ from typing import Annotated
 import pyarrow.compute as pc
 import typer
 
-from grm.console import console, exit_on
+from grm.console import console, exit_on, print_warning
 from grm.contracts import FRAME_INDEX, PAIR_EPISODES, ContractError
 from grm.corpus import Corpus
 from grm.executor import ExecutorError
@@ -86,6 +86,7 @@ def pairs(
 ) -> None:
     """Stratified hop/gap pairs with zero-hop anchors and recorded augmentations -> pairs/ shards."""
     from grm.pipeline.pairs.config import PairConfig
+    from grm.pipeline.pairs.shortfall import shortfall_warning
     from grm.pipeline.pairs.stage import build_pairs
 
     with exit_on(*STAGE_ERRORS):
@@ -101,6 +102,7 @@ def pairs(
         table = target.read(PAIR_EPISODES)
     taken = pc.sum(table.column("hop_taken")).as_py() + pc.sum(table.column("zero_taken")).as_py()
     _status_line("pairs", rebuilt, table, f"paired ({taken:,} pairs before view permutations)")
+    print_warning(shortfall_warning(table))
 
 
 def frames(

@@ -8,7 +8,6 @@ on them: with the hop MSE of eq. 14 for the compact model, with its answer loss
 
 from __future__ import annotations
 
-import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -18,6 +17,7 @@ import pyarrow.compute as pc
 import torch
 
 from grm.authors_format import read_keyframes
+from grm.console import console, progress_bar
 from grm.contracts import EPISODES, KEYFRAMES
 from grm.corpus import Corpus
 from grm.frame_store import target_size
@@ -25,9 +25,11 @@ from grm.hops import hop_label, points_per_segment, sample_state_frames
 from grm.models.hop_model import HopModel, load_hop_model
 from grm.models.samples import PairSample
 from grm.segments import keyframes_from_segments
-from grm.train.run_dir import append_metrics, open_run
-from grm.video import FrameReader, VideoSegment, count_decodable_frames, probe_video
+from grm.train.run_dir import RUN_FILE, append_metrics, open_run, read_result, record_result, truncate_metrics
+from grm.video import FrameReader, VideoDecodeError, VideoSegment, count_decodable_frames, probe_video
 from grm.vocabulary import CANONICAL_VIEWS
+
+VIDEO_SUFFIXES = (".mp4", ".mkv", ".mov", ".avi")
 
 
 @dataclass(frozen=True)
@@ -59,17 +61,26 @@ def corpus_demonstration(corpus: Path, episode_id: str) -> tuple[dict[str, Any],
 
 def folder_demonstration(folder: Path, task: str, views: dict[str, str]) -> tuple[dict[str, Any], list[int]]:
     """An episode row for a folder of per-camera videos (camera file stems, or --view CAMERA=VIEW)."""
-    videos = []
-    for path in sorted(p for p in Path(folder).iterdir() if p.suffix.lower() in (".mp4", ".mkv", ".mov", ".avi")):
-        view = views.get(path.stem, path.stem if path.stem in CANONICAL_VIEWS else None)
-        if view is not None:
-            videos.append({"view": view, "camera": path.stem, "path": str(path), "from_timestamp": None,
-                           "to_timestamp": None})  # fmt: skip
-    if not videos:
+    if not Path(folder).is_dir():
+        raise ValueError(f"--video {folder}: not a folder of per-camera videos (CAMERA.mp4, ...)")
+    files = {p.stem: p for p in sorted(Path(folder).iterdir()) if p.suffix.lower() in VIDEO_SUFFIXES}
+    unknown = sorted(set(views) - set(files))
+    named = {camera: views.get(camera, camera if camera in CANONICAL_VIEWS else None) for camera in files}
+    if unknown or not any(named.values()):
+        hint = " ".join(f"--view {camera}=VIEW" for camera, view in named.items() if view is None)
         raise ValueError(
-            f"{folder}: no video named like a view ({', '.join(CANONICAL_VIEWS)}); map cameras with --view"
-        )
-    counts = {v["camera"]: count_decodable_frames(VideoSegment(v["path"])) for v in videos}
+            f"{folder}: " + (f"no camera {', '.join(unknown)}; " if unknown else "")
+            + f"cameras: {', '.join(files) or 'none (no video file)'}; map them to views "
+            f"({', '.join(CANONICAL_VIEWS)}) with {hint or '--view CAMERA=VIEW'}"
+        )  # fmt: skip
+    videos = [{"view": view, "camera": camera, "path": str(files[camera]), "from_timestamp": None,
+               "to_timestamp": None} for camera, view in named.items() if view is not None]  # fmt: skip
+    try:
+        counts = {v["camera"]: count_decodable_frames(VideoSegment(v["path"])) for v in videos}
+    except VideoDecodeError as exc:
+        raise ValueError(f"{exc}: every --video camera must be a decodable video (re-encode it)") from exc
+    if min(counts.values()) < 2:
+        raise ValueError(f"{folder}: cameras {counts} hold fewer than 2 decodable frames: not a demonstration")
     if len(set(counts.values())) != 1:
         raise ValueError(f"{folder}: cameras disagree on length {counts}")
     n_frames = next(iter(counts.values()))
@@ -142,7 +153,12 @@ def adapt(parent: Path, out: Path, episode: dict[str, Any], keyframes: list[int]
     model = load_hop_model(parent)
     identity = {"kind": model.kind, "parent": str(Path(parent).resolve()), "demonstration": episode["episode_id"],
                 "keyframes": keyframes, "adapt": asdict(args)}  # fmt: skip
-    run = open_run(out, identity, resume=False)
+    run = open_run(out, identity, resume=(Path(out) / RUN_FILE).exists(), option="--out")
+    if (finished := read_result(run)) is not None:
+        console.print(f"{run}: up to date (adapted earlier)")
+        return finished
+    truncate_metrics(run, 0)  # a killed adaptation of the same demonstration starts over
+    console.print(f"adapt: reading {episode['episode_id']}'s frames")
     samples = demonstration_samples(episode, keyframes, args, model.image_size)
     before = mse_on(model, samples)
     torch.manual_seed(args.seed)
@@ -150,15 +166,18 @@ def adapt(parent: Path, out: Path, episode: dict[str, Any], keyframes: list[int]
     module.train()
     optimizer = torch.optim.AdamW([p for p in module.parameters() if p.requires_grad], lr=args.lr)
     order = np.random.default_rng(args.seed)
-    for step in range(1, args.steps + 1):
-        batch = [samples[i] for i in order.choice(len(samples), min(args.batch_size, len(samples)), replace=False)]
-        loss = model.loss(model.collate(batch))  # eq. 14 for the compact model
-        loss.backward()
-        optimizer.step()
-        optimizer.zero_grad()
-        append_metrics(run, {"step": step, "loss": float(loss.item())})
+    with progress_bar() as progress:
+        bar = progress.add_task("adapt", total=args.steps)
+        for step in range(1, args.steps + 1):
+            batch = [samples[i] for i in order.choice(len(samples), min(args.batch_size, len(samples)), replace=False)]
+            loss = model.loss(model.collate(batch))  # eq. 14 for the compact model
+            loss.backward()
+            optimizer.step()
+            optimizer.zero_grad()
+            append_metrics(run, {"step": step, "loss": float(loss.item())})
+            progress.update(bar, advance=1, description=f"adapt loss {loss.item():.4f}")
     after = mse_on(model, samples)
     model.save_pretrained(run / "model")
     result = {"pairs": len(samples), "mse_before": before, "mse_after": after}
-    (run / "adapt.json").write_text(json.dumps(result, indent=2) + "\n")
+    record_result(run, result)
     return result

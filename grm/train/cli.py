@@ -29,8 +29,10 @@ def _errors():
     from grm.corpus import MissingFilesystemError
     from grm.stages import StaleInputError
     from grm.train.run_dir import RunError
+    from grm.video import FrameReadError
 
-    return (ContractError, FileNotFoundError, MissingFilesystemError, RunError, StaleInputError, ValueError)
+    return (ContractError, FileNotFoundError, FrameReadError, MissingFilesystemError, RunError, StaleInputError,
+            ValueError)  # fmt: skip
 
 
 def _print_result(run: Path, result: dict) -> None:

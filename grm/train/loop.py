@@ -19,16 +19,22 @@ from accelerate import Accelerator
 from accelerate.utils import set_seed
 from transformers import get_cosine_schedule_with_warmup
 
-from grm.console import console, progress_bar
+from grm.console import console, print_warning, progress_bar
+from grm.corpus import open_corpus
 from grm.models.hop_model import HopModel
+from grm.split_counts import empty_val_warning
 from grm.train.data import make_loader
 from grm.train.run_dir import (
+    RunError,
     append_metrics,
     checkpoint_dir,
     join_run,
+    last_logged,
     latest_checkpoint,
     open_run,
     prune_checkpoints,
+    read_result,
+    record_result,
     truncate_metrics,
 )  # fmt: skip
 
@@ -92,6 +98,15 @@ def train(
     resume: bool,
     accelerator: Accelerator,  # from start_run
 ) -> dict[str, float]:
+    finished = read_result(run)
+    if finished is not None and finished["step"] >= args.max_steps:
+        if accelerator.is_main_process:
+            console.print(f"{run}: up to date (finished at step {finished['step']})")
+        return finished
+    if finished is not None and not resume:
+        raise RunError(f"{run} finished at step {finished['step']}: pass --resume to train it on to {args.max_steps}")
+    if accelerator.is_main_process and args.eval_every:
+        print_warning(empty_val_warning(open_corpus(root)))
     set_seed(args.seed)
     optimizer = torch.optim.AdamW(param_groups, weight_decay=args.weight_decay)
     scheduler = get_cosine_schedule_with_warmup(
@@ -117,7 +132,7 @@ def train(
                          process=(accelerator.process_index, accelerator.num_processes))  # fmt: skip
     batches = iter(loader)
     module.train()
-    last: dict[str, float] = {}
+    last: dict[str, Any] = {"step": step, "loss": float("nan"), "val_mse": ""} | last_logged(run) if step else {}
     started, seen = time.perf_counter(), 0
     with progress_bar(disable=not main) as progress:
         bar = progress.add_task("train", total=args.max_steps, completed=step)
@@ -157,6 +172,7 @@ def train(
     state = accelerator.get_state_dict(module)  # gathers sharded (FSDP, ZeRO-3) weights
     if accelerator.is_main_process:
         model.save_pretrained(run / "model", state_dict=state)
+        record_result(run, last)
     return last
 
 

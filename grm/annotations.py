@@ -80,9 +80,23 @@ class AnnotationStore:
     def __init__(self, path: Path):
         self.path = Path(path)
         self._db = sqlite3.connect(self.path, timeout=60, isolation_level=None)
-        self._db.execute("PRAGMA journal_mode=WAL")
-        self._db.execute("PRAGMA busy_timeout=60000")
-        self._db.executescript(_SCHEMA)
+        try:
+            self._db.execute("PRAGMA journal_mode=WAL")
+            self._db.execute("PRAGMA busy_timeout=60000")
+            self._db.executescript(_SCHEMA)
+            problems = [row[0] for row in self._db.execute("PRAGMA quick_check").fetchall()]
+        except sqlite3.DatabaseError as exc:
+            self._db.close()
+            raise self._damaged(str(exc)) from exc
+        if problems != ["ok"]:
+            self._db.close()
+            raise self._damaged(problems[0])
+
+    def _damaged(self, why: str) -> AnnotationError:
+        return AnnotationError(
+            f"{self.path}: the annotation store is damaged ({why}); restore it from a backup, or move it away to "
+            "start a new one (grm keyframes then uses the datasets' keyframes)"
+        )
 
     @classmethod
     def of_corpus(cls, root: Path) -> AnnotationStore:

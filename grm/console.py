@@ -40,8 +40,19 @@ def exit_on(*errors: type[BaseException]) -> Iterator[None]:
     try:
         yield
     except errors as exc:
-        print_error(exc)
+        print_error(_own_message(exc))
         raise typer.Exit(2) from exc
+
+
+def _own_message(exc: BaseException) -> str:
+    """The error's message; a DataLoader worker's error arrives with the worker's traceback, ending with it."""
+    message = str(exc)
+    if "\nOriginal Traceback" not in message:
+        return message
+    last = message.rstrip().splitlines()[-1]
+    for name in (f"{type(exc).__module__}.{type(exc).__qualname__}", type(exc).__qualname__):
+        last = last.removeprefix(f"{name}: ")
+    return last
 
 
 def print_warning(message: str | None) -> None:

@@ -62,8 +62,14 @@ class Corpus:
         try:
             table = self.read_parquet(path)
         except (OSError, pa.ArrowException) as exc:
-            raise ContractError(f"{path}: unreadable Parquet ({exc})") from exc
+            raise self.unreadable(contract.filename, exc) from exc
         return contract.validate(table, str(path))
+
+    def unreadable(self, relative: str, exc: BaseException) -> ContractError:
+        """The error for a damaged file of the corpus: which one, and the stage that writes it again."""
+        written_by = [name for name, record in self.manifest.stages.items() if relative in record.outputs]
+        fix = f"delete it and re-run `grm {written_by[0]}`" if written_by else "rebuild the corpus"
+        return ContractError(f"{self.location(relative)}: unreadable Parquet ({exc}); {fix}")
 
     def shard_paths(self, contract: TableContract) -> list[Path]:
         """The shards of a sharded table (a directory of part-NNNNN.parquet files), in order."""
@@ -75,9 +81,13 @@ class Corpus:
     def iter_shards(self, contract: TableContract, columns: list[str] | None = None) -> Iterator[pa.Table]:
         """The shards of a sharded table, one at a time; every row is validated when all columns are read."""
         for path in self.shard_paths(contract):
-            if not pq.read_schema(path, filesystem=self.filesystem).equals(contract.schema, check_metadata=False):
+            try:
+                schema = pq.read_schema(path, filesystem=self.filesystem)
+                table = self.read_parquet(path, columns)
+            except (OSError, pa.ArrowException) as exc:
+                raise self.unreadable(f"{contract.filename}/{Path(path).name}", exc) from exc
+            if not schema.equals(contract.schema, check_metadata=False):
                 raise ContractError(f"{path}: schema differs from the {contract.filename} contract")
-            table = self.read_parquet(path, columns)
             yield contract.validate(table, str(path)) if columns is None else table
 
     def read_shards(self, contract: TableContract, columns: list[str] | None = None) -> pa.Table:

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import pyarrow as pa
 import pyarrow.parquet as pq
 
 from grm.contracts import FRAME_INDEX
 from grm.corpus import Corpus
+from grm.frame_store.format import CorruptFrameError, jpeg_problem
 
 
 class FrameStore:
@@ -27,6 +29,15 @@ class FrameStore:
         if episode_id not in self._where:
             raise KeyError(f"no stored frames for {episode_id} (not referenced by any pair, or skipped)")
         shard, group = self._where[episode_id]
-        table = self._shard(shard).read_row_group(group, columns=["view", "frame", "jpeg"])
-        return dict(zip(zip(table.column("view").to_pylist(), table.column("frame").to_pylist(), strict=True),
-                        table.column("jpeg").to_pylist(), strict=True))  # fmt: skip
+        path = self.corpus.location(shard)
+        fix = f"delete {path} and re-run `grm frames` to store its frames again"
+        try:
+            table = self._shard(shard).read_row_group(group, columns=["view", "frame", "jpeg"])
+        except (OSError, pa.ArrowException) as exc:
+            raise CorruptFrameError(f"{path}: {episode_id}'s frames are unreadable ({exc}); {fix}") from exc
+        frames = dict(zip(zip(table.column("view").to_pylist(), table.column("frame").to_pylist(), strict=True),
+                          table.column("jpeg").to_pylist(), strict=True))  # fmt: skip
+        for (view, frame), data in frames.items():
+            if (problem := jpeg_problem(data)) is not None:
+                raise CorruptFrameError(f"{path}: frame {frame} of {episode_id} ({view}) is damaged ({problem}); {fix}")
+        return frames

@@ -65,7 +65,20 @@ def load_hop_model(path: Path) -> HopModel:
     if (path / "model" / MODEL_FILE).exists():
         path = path / "model"
     if not (path / MODEL_FILE).exists():
-        raise FileNotFoundError(f"{path} holds no grm model ({MODEL_FILE} missing)")
+        raise FileNotFoundError(f"{path} holds no grm model ({MODEL_FILE} missing): pass a trained run or model folder")
+    from safetensors import SafetensorError
+
+    try:
+        return _load(path)
+    except (OSError, KeyError, RuntimeError, SafetensorError, ValueError) as exc:
+        why = " ".join(f"{type(exc).__name__}: {exc}".split())
+        raise ValueError(
+            f"{path}: the model is damaged ({why}); save it again (a training run: delete its result.json "
+            "and re-run the same `grm train ... --resume`, which writes the model from its last checkpoint)"
+        ) from exc
+
+
+def _load(path: Path) -> HopModel:
     kind = json.loads((path / MODEL_FILE).read_text())["kind"]
     if kind == "compact":
         from grm.models.compact import CompactGRM
@@ -75,4 +88,4 @@ def load_hop_model(path: Path) -> HopModel:
         from grm.models.vlm.model import VlmGRM
 
         return VlmGRM.from_pretrained(path)
-    raise ValueError(f"{path}: unknown model kind {kind!r}")
+    raise ValueError(f"unknown model kind {kind!r}")

@@ -24,8 +24,8 @@ def summary(
     """Show what a corpus holds: episodes, frames and hours per source, splits, outcomes, tasks, quarantine."""
     with exit_on(FileNotFoundError, ContractError):
         table = Corpus(corpus).read(EPISODES)
+        stages = stage_summary(Corpus(corpus))
     result = summarize(table)
-    stages = stage_summary(Corpus(corpus))
     if as_json:
         typer.echo(json.dumps(result | {"stages": stages}, indent=2))
     else:

@@ -3,6 +3,7 @@ what each labelling stage produced."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import polars as pl
@@ -12,7 +13,7 @@ from rich import box
 from rich.console import Console
 from rich.table import Table
 
-from grm.contracts import FRAME_INDEX, FRAMES, KEYFRAMES, PAIR_EPISODES, PAIRS, STATES
+from grm.contracts import FRAME_INDEX, FRAMES, KEYFRAMES, PAIR_EPISODES, PAIRS, STATES, TableContract
 from grm.corpus import Corpus
 from grm.vocabulary import OUTCOMES, SPLITS
 
@@ -89,6 +90,13 @@ def print_summary(summary: dict[str, Any], console: Console, title: str) -> None
         console.print(bad)
 
 
+def _rows(corpus: Corpus, contract: TableContract, path) -> int:
+    try:
+        return pq.read_metadata(path, filesystem=corpus.filesystem).num_rows
+    except (OSError, pa.ArrowException) as exc:
+        raise corpus.unreadable(f"{contract.filename}/{Path(path).name}", exc) from exc
+
+
 def stage_summary(corpus: Corpus) -> list[dict[str, Any]]:
     """One line per labelling stage the corpus holds: what it produced and what it left out."""
     lines = []
@@ -107,7 +115,7 @@ def stage_summary(corpus: Corpus) -> list[dict[str, Any]]:
         r = pl.from_arrow(corpus.read(PAIR_EPISODES))
         pairs = int(r["hop_taken"].sum() + r["zero_taken"].sum())
         asked = int(r["hop_quota"].sum() + r["zero_quota"].sum())
-        rows = sum(pq.read_metadata(p).num_rows for p in corpus.shard_paths(PAIRS))
+        rows = sum(_rows(corpus, PAIRS, p) for p in corpus.shard_paths(PAIRS))
         lines.append({"stage": "pairs", "result": f"{pairs:,} pairs of {asked:,} asked, {rows:,} rows",
                       "left out": int((r["status"] != "ok").sum())})  # fmt: skip
     if corpus.has(FRAME_INDEX):

@@ -9,8 +9,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import pyarrow.parquet as pq
-
 from grm.atomic import write_atomic
 from grm.contracts import PAIRS
 from grm.corpus import Corpus
@@ -55,8 +53,7 @@ def _write_hf(corpus: Corpus, out: Path) -> dict[str, int]:
     images = PairImages(FrameStore(corpus))
     features = _features()
     written: dict[str, int] = {}
-    for i, shard in enumerate(corpus.shard_paths(PAIRS)):
-        table = PAIRS.validate(pq.read_table(shard), str(shard))
+    for i, table in enumerate(corpus.iter_shards(PAIRS)):
         for split, name in SPLIT_FILES.items():
             rows = [r for r in table.to_pylist() if r["split"] == split]
             if not rows:

@@ -30,10 +30,12 @@ def grm(*args, umask: int | None = None) -> subprocess.CompletedProcess:
 
 
 def one_error_line(result: subprocess.CompletedProcess) -> str:
+    """The command's one error line (progress lines may come before it); exit status 2, no traceback."""
     assert result.returncode == 2, result.stderr
-    lines = [line for line in result.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1 and lines[0].startswith("error:") and "Traceback" not in result.stderr, result.stderr
-    return lines[0]
+    errors = [line for line in result.stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and result.stderr.rstrip().endswith(errors[0]), result.stderr
+    assert "Traceback" not in result.stderr
+    return errors[0]
 
 
 @pytest.fixture(scope="module")

@@ -103,6 +103,8 @@ def test_a_killed_run_resumes_bit_for_bit(corpus, tmp_path, monkeypatch):
         train_compact(corpus.root, tmp_path / "resumed", CONFIG, args, 3e-3, resume=False)
     assert latest_checkpoint(tmp_path / "resumed").name == "step-0000020"
     monkeypatch.setattr(loop, "save_checkpoint", real_save)
+    with pytest.raises(RunError, match="already holds this run; pass --resume"):
+        train_compact(corpus.root, tmp_path / "resumed", CONFIG, args, 3e-3, resume=False)
     train_compact(corpus.root, tmp_path / "resumed", CONFIG, args, 3e-3, resume=True)
     resumed = load_hop_model(tmp_path / "resumed").state_dict()
     assert all(torch.equal(straight[k], resumed[k]) for k in straight)
@@ -110,8 +112,8 @@ def test_a_killed_run_resumes_bit_for_bit(corpus, tmp_path, monkeypatch):
         r["step"] for r in read_metrics(tmp_path / "run")
     ]
 
-    with pytest.raises(RunError, match="already holds this run; pass --resume"):
-        train_compact(corpus.root, tmp_path / "run", CONFIG, args, 3e-3, resume=False)
+    finished = train_compact(corpus.root, tmp_path / "run", CONFIG, args, 3e-3, resume=False)  # up to date
+    assert finished["step"] == args.max_steps
     with pytest.raises(RunError, match=r"holds another run \(differs in \['lr'\]\)"):
         train_compact(corpus.root, tmp_path / "run", CONFIG, args, 1e-2, resume=True)
 

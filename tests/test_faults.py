@@ -136,3 +136,18 @@ def test_stored_jpegs_carry_a_crc_and_older_ones_are_checked_by_structure():
     assert jpeg_problem(legacy) is None
     assert jpeg_problem(legacy[:-10]) is not None and jpeg_problem(legacy + b"junk") is not None
     assert jpeg_problem(b"\x89PNG....") == "no JPEG start marker"
+
+
+def test_a_recording_that_fails_midway_leaves_the_earlier_file(tmp_path):
+    import rerun as rr
+
+    from grm.annotate.review import recording_file
+
+    path = tmp_path / "reviews" / "pairs.rrd"
+    with recording_file(path, "grm_test", "one") as rec:
+        rec.log("x", rr.Scalars(1.0))
+    earlier = path.read_bytes()
+    with pytest.raises(KeyboardInterrupt), recording_file(path, "grm_test", "two") as rec:
+        rec.log("x", rr.Scalars(2.0))
+        raise KeyboardInterrupt
+    assert path.read_bytes() == earlier and [p.name for p in path.parent.iterdir()] == ["pairs.rrd"]

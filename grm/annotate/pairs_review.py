@@ -8,6 +8,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from grm.annotate.review import recording_file
 from grm.contracts import PAIRS
 from grm.corpus import Corpus
 from grm.frame_store import FrameStore
@@ -36,13 +37,14 @@ def write_pairs_review(corpus: Corpus, path: Path, sample: int = 50, seed: int =
     rng = np.random.default_rng(seed)
     chosen = sorted(rng.choice(len(pairs), min(sample, len(pairs)), replace=False).tolist())
     images = PairImages(FrameStore(corpus))
-    views = sorted({v for i in chosen for v in pairs[i]["views"]})
-    path.parent.mkdir(parents=True, exist_ok=True)
-    rec = rr.RecordingStream("grm_pairs", recording_id=f"pairs-{seed}")
-    rec.save(path)
-    rec.send_blueprint(_blueprint(views))
-    for step, i in enumerate(chosen):
-        pair = pairs[i]
+    with recording_file(path, "grm_pairs", f"pairs-{seed}") as rec:
+        _log_pairs(rec, [pairs[i] for i in chosen], images)
+    return path, len(chosen)
+
+
+def _log_pairs(rec: rr.RecordingStream, chosen: list[dict], images: PairImages) -> None:
+    rec.send_blueprint(_blueprint(sorted({v for pair in chosen for v in pair["views"]})))
+    for step, pair in enumerate(chosen):
         rec.set_time("pair", sequence=step)
         rec.log("pair", rr.Clear(recursive=True))
         for role in ROLES:
@@ -64,5 +66,3 @@ def write_pairs_review(corpus: Corpus, path: Path, sample: int = 50, seed: int =
         ])  # fmt: skip
         rec.log("pair/label", rr.TextDocument(label, media_type=rr.MediaType.MARKDOWN))
         rec.log("pair/hop", rr.Scalars(pair["hop"]))
-    rec.disconnect()
-    return path, len(chosen)

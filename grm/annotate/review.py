@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -12,10 +14,23 @@ import rerun.blueprint as rrb
 from grm.annotate.propose import visual_energy
 from grm.annotate.signals import EpisodeSignals
 from grm.annotations import Decision
+from grm.atomic import atomic_path
 from grm.frame_store import encode_jpeg, target_size
 from grm.video import FrameReader, probe_video
 
 APPLICATION = "grm_review"
+
+
+@contextmanager
+def recording_file(path: Path, application_id: str, recording_id: str) -> Iterator[rr.RecordingStream]:
+    """A recording saved to `path`, which appears complete when the block ends (a killed command leaves none)."""
+    with atomic_path(path) as tmp:
+        rec = rr.RecordingStream(application_id, recording_id=recording_id)
+        rec.save(tmp)
+        try:
+            yield rec
+        finally:
+            rec.disconnect()
 
 
 def progress_curve(keyframes: list[int], n_frames: int) -> np.ndarray:
@@ -74,10 +89,14 @@ def write_review(
     stride: int = 1,
 ) -> Path:
     """Write the recording; `decisions` maps a lane name (proposed, accepted, dataset) to its keyframes."""
+    with recording_file(path, APPLICATION, episode["episode_id"]) as rec:
+        _log_review(rec, episode, signals, decisions, size, stride)
+    return path
+
+
+def _log_review(rec: rr.RecordingStream, episode: dict[str, Any], signals: EpisodeSignals,
+                decisions: dict[str, Decision | dict], size: int, stride: int) -> None:  # fmt: skip
     fps, n = episode["fps"], episode["n_frames"]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    rec = rr.RecordingStream(APPLICATION, recording_id=episode["episode_id"])
-    rec.save(path)
     rec.send_blueprint(review_blueprint(episode["views"]))
     frames = list(range(0, n, stride))
     reader = FrameReader(episode)
@@ -102,5 +121,3 @@ def write_review(
             log_keyframes(rec, kind, decision.keyframes, decision.names, fps, n, note)
         else:
             log_keyframes(rec, kind, decision["keyframes"], decision["names"], fps, n, f"({decision['note']})")
-    rec.disconnect()
-    return path

@@ -1,6 +1,6 @@
 """Folders a command writes as a whole (exports, reports): built beside, moved in, replacing only its own files.
 
-    OUT/grm_output.json   {"kind", "grm", "files": [every file the output wrote], "complete", "result"}
+    OUT/grm_output.json   {"kind", "grm", "files": [every file the output wrote], "complete", "result", "inputs"}
 
 A command may write into a missing or empty folder, or over an earlier output of
 the same kind; it replaces and deletes only the files that output's marker
@@ -9,7 +9,8 @@ marker, or another kind's output, is refused. The new files are written into
 `.OUT.grm-build` beside OUT first: a command killed while building leaves OUT
 as it was (and the next run removes the build folder it recognises by its
 marker); killed while moving files in, OUT's marker lists old and new files, so
-the next run replaces them all.
+the next run replaces them all. An output made from the same `inputs` (say, the
+fingerprints of the tables it reads) whose files are all there is up to date.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from typing import Any
 
 from grm import __version__
 from grm.atomic import write_json_atomic
+from grm.console import console
 
 MARKER = "grm_output.json"
 
@@ -67,9 +69,25 @@ def _files(folder: Path) -> list[str]:
     return sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file() and p.name != MARKER)
 
 
-def _write_marker(folder: Path, kind: str, files: set[str], complete: bool, result: Any = None) -> None:
-    marker = {"kind": kind, "grm": __version__, "files": sorted(files), "complete": complete, "result": result}
+def _write_marker(
+    folder: Path, kind: str, files: set[str], complete: bool, result: Any = None, inputs: Any = None
+) -> None:
+    marker = {"kind": kind, "grm": __version__, "files": sorted(files), "complete": complete, "result": result,
+              "inputs": inputs}  # fmt: skip
     write_json_atomic(marker, folder / MARKER)
+
+
+def up_to_date(out: Path, kind: str, inputs: Any) -> dict[str, Any] | None:
+    """The marker of an earlier complete `kind` output in `out` made from `inputs` (said on the console), or None."""
+    out = Path(out)
+    earlier = earlier_files(out, kind)
+    marker = _read_marker(out) if earlier else None
+    if not marker or not marker.get("complete") or marker.get("inputs") != inputs:
+        return None
+    if not all((out / name).is_file() for name in earlier):
+        return None
+    console.print(f"{kind}: {out} is up to date")
+    return marker
 
 
 def _fresh_build_dir(out: Path, kind: str) -> Path:
@@ -93,7 +111,7 @@ def _remove(out: Path, name: str) -> None:
         parent.rmdir()
 
 
-def _move_in(build: Path, out: Path, kind: str, earlier: set[str], result: Any) -> None:
+def _move_in(build: Path, out: Path, kind: str, earlier: set[str], result: Any, inputs: Any) -> None:
     new = _files(build)
     clash = next((f for f in new if f not in earlier and os.path.lexists(out / f)), None)
     if clash is not None:
@@ -105,18 +123,18 @@ def _move_in(build: Path, out: Path, kind: str, earlier: set[str], result: Any) 
         os.replace(build / name, out / name)
     for name in sorted(earlier - set(new)):
         _remove(out, name)
-    _write_marker(out, kind, set(new), complete=True, result=result)
+    _write_marker(out, kind, set(new), complete=True, result=result, inputs=inputs)
 
 
-def replace_output(out: Path, kind: str, write: Callable[[Path], Any]) -> Any:
+def replace_output(out: Path, kind: str, write: Callable[[Path], Any], inputs: Any = None) -> Any:
     """Call `write(folder)` on a fresh folder beside `out`, then move its files into `out` over an earlier
-    `kind` output (refusing anything else); returns what `write` returned, which the marker also keeps."""
+    `kind` output (refusing anything else); returns what `write` returned, which the marker keeps with `inputs`."""
     out = Path(out)
     earlier = earlier_files(out, kind)
     build = _fresh_build_dir(out, kind)
     try:
         result = write(build)
-        _move_in(build, out, kind, earlier, result)
+        _move_in(build, out, kind, earlier, result, inputs)
     finally:
         shutil.rmtree(build, ignore_errors=True)
     return result

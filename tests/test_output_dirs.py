@@ -110,6 +110,7 @@ def test_export_keeps_files_it_did_not_write_and_never_replaces_the_other_kind(c
 def test_a_killed_export_leaves_the_earlier_one_and_can_be_redone(corpus, tmp_path):
     out = tmp_path / "authors"
     assert grm("export", "authors", "-c", corpus.root, "--out", out).returncode == 0
+    (out / "train.json").unlink()  # else the next export is up to date and writes nothing
     earlier = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
     build = tmp_path / ".authors.grm-build"
     env = os.environ | {"PYTHONPATH": str(REPO)}
@@ -131,6 +132,7 @@ def test_an_export_killed_while_moving_in_is_replaced_by_the_next_one(corpus, tm
 
     out = tmp_path / "authors"
     authors.export_authors(corpus, out)
+    (out / "train.json").unlink()
     moved = []
 
     def replace_then_die(src, dst):
@@ -176,3 +178,15 @@ def test_compact_weights_follow_the_umask(tmp_path):
     finally:
         os.umask(previous)
     assert stat.S_IMODE((tmp_path / "model" / WEIGHTS).stat().st_mode) == 0o644
+
+
+def test_an_output_made_from_the_same_inputs_is_up_to_date(tmp_path):
+    from grm.output_dir import up_to_date
+
+    out = tmp_path / "out"
+    assert up_to_date(out, "report", {"pairs": "abc"}) is None
+    replace_output(out, "report", lambda folder: (folder / "a.md").write_text("a") and 1, {"pairs": "abc"})
+    assert up_to_date(out, "report", {"pairs": "abc"})["result"] == 1
+    assert up_to_date(out, "report", {"pairs": "abd"}) is None
+    (out / "a.md").unlink()
+    assert up_to_date(out, "report", {"pairs": "abc"}) is None

@@ -86,10 +86,13 @@ def test_the_demo_commands_are_safe_to_run_again(corpus, run, tmp_path):
         ["eval", "report", "-c", c, "--run", run, "--out", c / "reports" / "eval", "--strides", "10"],
     ]
     for _ in range(2):
+        outputs = []
         for command in commands:
             code, output = invoke(*command)
             assert code == 0, (command, output)
-    assert "proposed keyframes for 0 episode(s)" in invoke(*commands[1])[1]
+            outputs.append(output)
+    assert "proposed keyframes for 0 episode(s)" in outputs[1]
+    assert "is up to date" in outputs[0] and "is up to date" in outputs[3]
 
 
 def test_pairs_warns_of_episodes_far_short_of_their_quota(corpus):

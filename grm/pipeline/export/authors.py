@@ -18,7 +18,8 @@ from grm.atomic import write_atomic
 from grm.contracts import PAIRS
 from grm.corpus import Corpus
 from grm.frame_store import FrameStore
-from grm.output_dir import replace_output
+from grm.manifest import code_versions
+from grm.output_dir import replace_output, up_to_date
 from grm.score_text import format_score
 from grm.stages import upstream_fingerprints
 from grm.vocabulary import VIEW_NAMES
@@ -51,8 +52,10 @@ def _image_path(episode_id: str, view: str, frame: int) -> str:
 
 def export_authors(corpus: Corpus, out: Path) -> dict[str, int]:
     """Write images and one JSON file per split (replacing an earlier export in `out`); returns items per split."""
-    upstream_fingerprints(corpus, "export")
-    return replace_output(out, "export authors", lambda folder: _write_authors(corpus, folder))
+    inputs = upstream_fingerprints(corpus, "export") | code_versions("pyarrow")
+    if (done := up_to_date(out, "export authors", inputs)) is not None:
+        return done["result"]
+    return replace_output(out, "export authors", lambda folder: _write_authors(corpus, folder), inputs)
 
 
 def _write_authors(corpus: Corpus, out: Path) -> dict[str, int]:

@@ -14,7 +14,8 @@ from grm.contracts import PAIRS
 from grm.corpus import Corpus
 from grm.frame_store import FrameStore
 from grm.frame_store.pair_images import PairImages
-from grm.output_dir import replace_output
+from grm.manifest import code_versions
+from grm.output_dir import replace_output, up_to_date
 from grm.stages import upstream_fingerprints
 from grm.vocabulary import ROLES
 
@@ -42,8 +43,10 @@ def _features():
 
 def export_hf(corpus: Corpus, out: Path) -> dict[str, int]:
     """Write the export (replacing an earlier one in `out`); returns rows per split."""
-    upstream_fingerprints(corpus, "export")
-    return replace_output(out, "export hf", lambda folder: _write_hf(corpus, folder))
+    inputs = upstream_fingerprints(corpus, "export") | code_versions("pyarrow")
+    if (done := up_to_date(out, "export hf", inputs)) is not None:
+        return done["result"]
+    return replace_output(out, "export hf", lambda folder: _write_hf(corpus, folder), inputs)
 
 
 def _write_hf(corpus: Corpus, out: Path) -> dict[str, int]:

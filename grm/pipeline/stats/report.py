@@ -8,7 +8,8 @@ from typing import Any
 
 from grm.atomic import write_atomic
 from grm.corpus import Corpus
-from grm.output_dir import replace_output
+from grm.manifest import code_versions
+from grm.output_dir import replace_output, up_to_date
 from grm.pipeline.stats.numbers import compute_stats
 from grm.pipeline.stats.plots import gap_histogram, grid_heatmap, hop_histogram
 from grm.stages import upstream_fingerprints
@@ -54,10 +55,11 @@ def markdown(stats: dict[str, Any]) -> str:
 
 def write_stats(corpus: Corpus, out: Path | None = None) -> Path:
     """Write the report (default CORPUS/reports/stats/) and return its directory."""
-    upstream_fingerprints(corpus, "stats")  # refuses stale tables with the command to re-run
+    inputs = upstream_fingerprints(corpus, "stats") | code_versions("matplotlib")  # refuses stale tables
     out = out or corpus.root / "reports" / "stats"
-    stats = compute_stats(corpus)
-    replace_output(out, "stats", lambda folder: _write_stats_files(stats, folder))
+    if up_to_date(out, "stats", inputs) is None:
+        stats = compute_stats(corpus)
+        replace_output(out, "stats", lambda folder: _write_stats_files(stats, folder), inputs)
     return out
 
 

@@ -7,7 +7,7 @@ import typer
 from rich.markup import escape
 
 from grm.cli_options import CorpusOpt, options
-from grm.console import console, exit_on
+from grm.console import console, exit_on, print_warning
 from grm.contracts import FRAME_INDEX, PAIR_EPISODES, ContractError
 from grm.corpus import Corpus
 from grm.corpus_lock import CorpusLockedError
@@ -57,6 +57,7 @@ def sample(corpus: CorpusOpt, config: SampleConfig, executor: ExecutorSpec) -> N
 @options(config=PairConfig, executor=ExecutorSpec)
 def pairs(corpus: CorpusOpt, config: PairConfig, executor: ExecutorSpec) -> None:
     """Stratified hop/gap pairs with zero-hop anchors and recorded augmentations -> pairs/ shards."""
+    from grm.pipeline.pairs.shortfall import shortfall_warning
     from grm.pipeline.pairs.stage import build_pairs
 
     target = Corpus(corpus)
@@ -65,6 +66,7 @@ def pairs(corpus: CorpusOpt, config: PairConfig, executor: ExecutorSpec) -> None
         table = target.read(PAIR_EPISODES)
     taken = pc.sum(table.column("hop_taken")).as_py() + pc.sum(table.column("zero_taken")).as_py()
     _status_line("pairs", rebuilt, table, f"paired ({taken:,} pairs before view permutations)")
+    print_warning(shortfall_warning(table))
 
 
 @options(config=FramesConfig, executor=ExecutorSpec)

@@ -10,15 +10,18 @@ from grm.eval.metrics import voc
 from grm.eval.semantic_trap import TrapConfig, potential, run_semantic_trap
 from grm.fusion import (
     backward_progress,
+    consistency_weight,
     consistent_progress,
     consistent_step,
     forward_progress,
     fused_progress,
     fused_step,
+    held_curve,
     incremental_progress,
+    normalised_discrepancy,
 )
 from grm.hops import hop_label
-from grm.judgment import JudgmentThresholds, judge
+from grm.judgment import UNDETERMINED, JudgmentThresholds, judge, judge_episode, last_third_score
 from grm.shaping import gold_reward, grm_reward, naive_reward, shaping_term
 
 
@@ -78,7 +81,7 @@ def test_discounted_shaping_terms_telescope(progress, gamma):
     assert discounted == pytest.approx(boundary - phi[0], abs=1e-9)
 
 
-def test_gold_reward_and_the_rewards_of_eq_13():
+def test_gold_reward_and_the_rewards_of_eq_14():
     assert gold_reward([0.94, 0.95, 1.0]).tolist() == [0.0, 1.0, 1.0]
     assert grm_reward(0.5, 0.96, gamma=0.9) == pytest.approx(1 + 0.9 * 0.96 - 0.5)
     assert grm_reward(0.5, 0.6, gamma=0.9, delta=0.5) == pytest.approx(1 + 0.9 * 0.6 - 0.5)
@@ -92,14 +95,97 @@ DEFAULT = JudgmentThresholds()
     ("progress", "thresholds", "label"),
     [
         ([0.0, 0.3, 0.6, 0.9, 0.95, 0.96], DEFAULT, "SE"),
-        ([0.0, 0.3, 0.9, 0.5, 0.5, 0.85], DEFAULT, "SE"),  # last third averages 0.675 > 0.6
-        ([0.0, 0.3, 0.9, 0.5, 0.5, 0.85], JudgmentThresholds(last_third=0.7), "PSE"),  # ...but not > 0.7
+        ([0.0, 0.3, 0.9, 0.5, 0.5, 0.85], DEFAULT, "SE"),  # 3/6 (0.5 + 0.5 + 0.85) = 0.925 > 0.6
+        ([0.0, 0.3, 0.9, 0.5, 0.5, 0.85], JudgmentThresholds(last_third=0.95), "PSE"),  # ...not > 0.95; mean 0.508
         ([0.5, 0.5, 0.5, 0.4, 0.4, 0.4], DEFAULT, "PSE"),  # mean 0.45 >= xi
+        ([0.5, 0.5, 0.5, 0.5, 0.5, 0.5], JudgmentThresholds(partial=0.5), "PSE"),  # mean exactly xi: PSE (>=)
+        ([0.0, 0.1, 0.2, 0.9, 0.9, 0.8], DEFAULT, "PSE"),  # P_final exactly 0.8 is not > 0.8; mean 0.483
         ([0.0, 0.1, 0.2, 0.3, 0.3, 0.3], DEFAULT, "FE"),
     ],
 )
-def test_judgment_follows_eq_15(progress, thresholds, label):
+def test_judgment_follows_eq_58(progress, thresholds, label):
     assert judge(np.array(progress), thresholds) == label
+
+
+@pytest.mark.parametrize(
+    ("progress", "score", "label"),
+    [
+        # T = 6: t = 4..6 (T/3 + 1 terms), 3/6 (0.3 + 0.35 + 0.81) = 0.73 > 0.6: SE. Averaging p[4:] instead gives
+        # (0.35 + 0.81) / 2 = 0.58, not SE, and the mean 0.293 < 0.4 would make it FE.
+        ([0.0, 0.1, 0.2, 0.3, 0.35, 0.81], 0.73, "SE"),
+        # T = 7: t = ceil(14/3) = 5..7, 3/7 (0.4 + 0.5 + 0.85) = 0.75: SE; the mean of those three is 0.583: FE
+        ([0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.85], 0.75, "SE"),
+        # T = 8: t = ceil(16/3) = 6..8, 3/8 (0.4 + 0.5 + 0.85) = 0.65625: SE; their mean 0.583: FE
+        ([0.0, 0.1, 0.1, 0.2, 0.2, 0.4, 0.5, 0.85], 0.65625, "SE"),
+        # T = 8 below the bar: 3/8 (0.3 + 0.35 + 0.85) = 0.5625; mean 0.23125: FE
+        ([0.0, 0.0, 0.0, 0.1, 0.25, 0.3, 0.35, 0.85], 0.5625, "FE"),
+    ],
+)
+def test_the_se_window_is_the_papers_t_from_2t_over_3_to_t(progress, score, label):
+    assert last_third_score(np.array(progress)) == pytest.approx(score)
+    assert judge(np.array(progress)) == label
+
+
+def test_an_unparsable_curve_or_episode_gets_no_verdict():
+    assert judge(np.array([0.0, np.nan, 0.9, 0.95])) == UNDETERMINED  # NaN comparisons would otherwise say FE
+    assert judge(np.array([])) == UNDETERMINED
+    curve = np.array([0.0, 0.3, 0.6, 0.9, 0.95, 0.96])
+    assert judge_episode(curve, unparsable=1, answers=10) == "SE"  # 10%: at the stated share, still judged
+    assert judge_episode(curve, unparsable=2, answers=10) == UNDETERMINED  # 20% > 10%
+    assert judge_episode(curve, unparsable=2, answers=10, max_unparsable=0.25) == "SE"
+    assert judge_episode(curve, unparsable=0, answers=0) == "SE"
+
+
+def test_phi_at_s0_is_zero_and_fusion_starts_at_s1():
+    # at s_0 forward says 0.3 and backward 1 - 0.4 = 0.6; the paper fixes Phi*(s_0) = 0 all the same
+    incremental, forward, backward = np.array([0.5]), np.array([0.3, 0.5]), np.array([-0.4, -0.5])
+    np.testing.assert_array_equal(fused_progress(incremental, forward, backward), [0.0, 0.5])  # (0.5+0.5+0.5)/3
+    consistent, weights = consistent_progress(incremental, forward, backward, alpha=20)
+    np.testing.assert_array_equal(consistent, [0.0, 0.5])  # 0 + 1/2 (0.5 - 0 + 0.5), the anchors agree: w = 1
+    np.testing.assert_array_equal(weights, [1.0, 1.0])
+
+
+def test_negative_forward_and_positive_backward_hops_clip_at_the_anchor():
+    # eq. 6-7 read as the hop-to-progress rule from 0 and from 1: max(H, 0) and 1 + min(H, 0)
+    np.testing.assert_array_equal(forward_progress(np.array([-0.3, 0.0, 0.25])), [0.0, 0.0, 0.25])
+    np.testing.assert_array_equal(backward_progress(np.array([0.4, 0.0, -0.25])), [1.0, 1.0, 0.75])
+    assert fused_step(0.2, 0.0, -0.3, 0.4) == pytest.approx((0.2 + 0.0 + 1.0) / 3)
+
+
+def test_consistency_weight_and_update_by_hand_on_inexact_hops():
+    # Phi_F = 0.4, Phi_B = 1 - 0.4 = 0.6: D = 0.2 / (0.5 + 0.001) = 0.399202, w = exp(-2 D^2) = 0.727076
+    assert normalised_discrepancy(0.4, 0.6) == pytest.approx(0.399202, abs=1e-6)
+    assert consistency_weight(0.4, 0.6, alpha=2.0) == pytest.approx(0.727076, abs=1e-6)
+    assert consistency_weight(0.6, 0.4, alpha=2.0) == pytest.approx(0.727076, abs=1e-6)  # |.|: symmetric
+    assert consistency_weight(0.4, 0.6, alpha=2.0, eps=0.5) == pytest.approx(0.923116, abs=1e-6)  # D = 0.2 / 1.0
+    # from 0.2 with H = 0.25: Delta Phi = 0.8 * 0.25 = 0.2; 0.2 + 0.727076 / 2 (0.5 - 0.2 + 0.2) = 0.381769
+    progress, weight = consistent_step(0.2, 0.25, 0.4, -0.4, alpha=2.0)
+    assert progress == pytest.approx(0.381769, abs=1e-6) and weight == pytest.approx(0.727076, abs=1e-6)
+    # a regressing step: from 0.6 with H = -0.5, Delta Phi = -0.3; anchors 0.3 and 0.3 agree (w = 1)
+    progress, weight = consistent_step(0.6, -0.5, 0.3, -0.7, alpha=2.0)
+    assert progress == pytest.approx(0.6 + 0.5 * (0.3 - 0.6 - 0.3)) and weight == pytest.approx(1.0)
+
+
+def test_unparsable_hops_hold_progress_in_every_curve():
+    incremental = np.array([0.5, np.nan, 0.5])
+    forward, backward = np.array([0.0, 0.5, 0.7, 0.8]), np.array([-1.0, -0.5, -0.3, -0.2])
+    np.testing.assert_allclose(incremental_progress(incremental), [0.0, 0.5, 0.5, 0.75])
+    np.testing.assert_allclose(fused_progress(incremental, forward, backward), [0.0, 0.5, 0.5, (0.75 + 1.6) / 3])
+    consistent, weights = consistent_progress(incremental, forward, backward, alpha=20)
+    np.testing.assert_allclose(consistent, [0.0, 0.5, 0.5, 0.5 + 0.5 * (0.8 - 0.5 + 0.25)])  # 0.775
+    np.testing.assert_allclose(weights, [1.0, 1.0, 0.0, 1.0])
+    np.testing.assert_allclose(held_curve(np.array([np.nan, 0.2, np.nan, 0.4])), [0.0, 0.2, 0.2, 0.4])
+    progress, weight = consistent_step(0.3, 0.2, np.nan, -0.1, alpha=20)
+    assert progress == 0.3 and weight == 0.0
+
+
+def test_without_a_goal_the_two_existing_perspectives_are_fused():
+    incremental, forward = np.array([0.5, 0.5]), np.array([0.0, 0.5, 0.6])
+    unasked = np.full(3, np.nan)  # no backward hop without a goal
+    np.testing.assert_allclose(fused_progress(incremental, forward, unasked, goal=False), [0.0, 0.5, 0.675])
+    consistent, weights = consistent_progress(incremental, forward, unasked, alpha=20, goal=False)
+    np.testing.assert_allclose(consistent, [0.0, 0.5, 0.675])  # 0.5 + 1/2 (0.6 - 0.5 + 0.25), w = 1
+    np.testing.assert_allclose(weights, 1.0)
 
 
 def test_voc_orders_and_counts_undefined_trajectories():

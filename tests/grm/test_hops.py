@@ -1,4 +1,4 @@
-"""Eq. 1-4: adaptive sampling, hop labels and hop-to-progress, by hand-worked cases and properties."""
+"""Eq. 1, 2, 4-5 (the paper's numbers): adaptive sampling, hop labels and hop-to-progress, by hand and properties."""
 
 import math
 from fractions import Fraction
@@ -7,7 +7,16 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from grm.hops import apply_hop, hop_label, hop_percent, points_per_segment, sample_state_frames
+from grm.hops import (
+    apply_hop,
+    hop_fraction,
+    hop_label,
+    hop_percent,
+    points_per_segment,
+    progress_gain,
+    sample_state_frames,
+    state_hop_percent,
+)
 
 
 def test_points_per_segment_hand_worked():
@@ -72,3 +81,45 @@ def test_chaining_ground_truth_hops_from_the_start_rebuilds_phi(m):
 @given(st.floats(0, 1), st.floats(-1, 1))
 def test_progress_stays_bounded(progress, hop):
     assert 0.0 <= apply_hop(progress, hop) <= 1.0 + 1e-12
+
+
+def test_exact_half_percents_by_hand():
+    # 23/40 = 57.5% and 29/200 = 14.5%: their doubles lie just below the half, a float rounding gives 57 and 14
+    assert state_hop_percent(0, 23, 40) == hop_percent(hop_label(0, 23, 40)) == 58
+    assert state_hop_percent(0, 29, 200) == hop_percent(hop_label(0, 29, 200)) == 15
+    assert state_hop_percent(40, 17, 40) == hop_percent(hop_label(40, 17, 40)) == -58  # -23/40: away from zero
+    assert state_hop_percent(1, 2, 9) == 13  # 1/8 = 12.5%
+    assert state_hop_percent(3, 1, 3) == -67  # -2/3 = -66.67%: not a half, plain rounding
+    assert hop_fraction(8, 2, 10) == Fraction(-3, 4) and hop_fraction(2, 6, 10) == Fraction(1, 2)
+
+
+def exact_half_cases(max_states: int):
+    """Every defined (p, q, M) whose 100 H is an odd multiple of 1/2, with its percent by integer arithmetic.
+
+    100 H = 100 (q - p) / d (d = M - p forward, p backward) is k + 1/2 exactly when 200 (q - p) / d is an odd
+    integer n; half away from zero then gives sign(n) (|n| + 1) / 2.
+    """
+    for m in range(1, max_states + 1):
+        for p in range(m + 1):
+            for q in range(m + 1):
+                if (q >= p and p == m) or (q < p and p == 0):
+                    continue
+                d = m - p if q >= p else p
+                if (200 * (q - p)) % d == 0 and ((200 * (q - p)) // d) % 2:
+                    n = (200 * (q - p)) // d
+                    yield p, q, m, (abs(n) + 1) // 2 * (1 if n > 0 else -1)
+
+
+def test_every_exact_half_label_up_to_200_states_rounds_away_from_zero():
+    cases = list(exact_half_cases(200))
+    assert len(cases) == 32520  # the issue's count of exact-half labels for M <= 200
+    wrong = [(p, q, m) for p, q, m, expected in cases
+             if state_hop_percent(p, q, m) != expected or hop_percent(hop_label(p, q, m)) != expected]  # fmt: skip
+    assert wrong == []
+
+
+def test_progress_gain_is_eq_4_on_both_signs():
+    assert progress_gain(0.2, 0.25) == pytest.approx(0.2)  # [1 - 0.2] * 0.25
+    assert progress_gain(0.6, -0.5) == pytest.approx(-0.3)  # 0.6 * -0.5
+    assert progress_gain(0.6, 0.0) == 0.0
+    assert apply_hop(0.6, -0.5) == pytest.approx(0.3) and apply_hop(0.2, 0.25) == pytest.approx(0.4)  # eq. 5

@@ -72,8 +72,8 @@ def _voc_console_table(results: dict[str, Any]) -> Table:
 
 
 def _judgment_console_table(results: dict[str, Any]) -> Table:
-    table = Table(title="Completion judgment (eq. 15) against the episodes' outcomes")
-    for column in ("task", "episodes", "accuracy", "success -> SE/PSE/FE", "partial -> ...", "failure -> ..."):
+    table = Table(title="Completion judgment (eq. 58) against the episodes' outcomes")
+    for column in ("task", "episodes", "accuracy", "success -> SE/PSE/FE/undet.", "partial -> ...", "failure -> ..."):
         table.add_column(column)
     rows = [*results["judgment"]["by_task"].items(), ("all", results["judgment"]["overall"])]
     for task, t in rows:
@@ -154,7 +154,7 @@ def trap(
     episodes: Annotated[int, typer.Option(min=1, help="Q-learning episodes per run.")] = 400,
     seed: SeedOpt = 0,
 ) -> None:
-    """The semantic trap, measured: naive progress increments vs the policy-invariant shaped reward (eq. 13)."""
+    """The semantic trap, measured: naive progress increments vs the policy-invariant shaped reward (eq. 14)."""
     from grm.eval.semantic_trap import TrapConfig, run_semantic_trap
     from grm.eval.trap_report import write_trap_report
 

@@ -25,7 +25,15 @@ from grm.eval.perspectives import (
     progress_curves,
 )
 from grm.fusion import PAPER_LIBERO_ALPHA
-from grm.judgment import JUDGMENTS, OUTCOME_OF, JudgmentThresholds, judge
+from grm.judgment import (
+    DEFAULT_MAX_UNPARSABLE,
+    LABELS,
+    OUTCOME_OF,
+    UNDETERMINED,
+    JudgmentThresholds,
+    judge_episode,
+    too_unparsable,
+)
 from grm.models.hop_model import HopModel
 
 JUDGED_PERSPECTIVE = "fused+consistency"
@@ -45,6 +53,7 @@ class EvalConfig:
     shuffled: bool = False  # the GVL variant: frames shown in a random order
     voc_outcomes: tuple[str, ...] = ("success", "unknown")  # VOC is measured on episodes that reach the goal
     thresholds: JudgmentThresholds = field(default_factory=JudgmentThresholds)
+    max_unparsable: float = DEFAULT_MAX_UNPARSABLE  # a larger share of unparsable answers: VOC undefined, undetermined
     seed: int = 0
     batch_size: int | None = None  # hops per model call; None: the model's own default
 
@@ -94,19 +103,47 @@ def _curves(model: HopModel, episodes: list[EpisodeFrames], config: EvalConfig) 
     return curves
 
 
+def voc_row(case: EpisodeCase, density: str, method: str, curve: Curves, max_unparsable: float) -> dict[str, Any]:
+    unparsable, answers = curve.unparsable.get(method, 0), curve.answers.get(method, 0)
+    undefined = too_unparsable(unparsable, answers, max_unparsable)
+    score = None if undefined else voc(curve.progress[method], np.asarray(curve.frames))
+    e = case.episode
+    return {"episode_id": e["episode_id"], "source": e["source"], "task": e["task"], "domain": e["domain"],
+            "density": density, "method": method, "voc": score, "unparsable": unparsable,
+            "answers": answers}  # fmt: skip
+
+
 def aggregate_voc(rows: list[dict[str, Any]], key: str) -> dict[str, dict[str, Any]]:
     """Mean VOC per (group, density, method); undefined trajectories counted, never scored."""
     groups: dict[tuple, list] = defaultdict(list)
     for r in rows:
-        groups[(r[key], r["density"], r["method"])].append(r["voc"])
+        groups[(r[key], r["density"], r["method"])].append(r)
     out: dict[str, dict[str, Any]] = {}
-    for (group, density, method), values in sorted(groups.items()):
-        defined = [v for v in values if v is not None]
+    for (group, density, method), members in sorted(groups.items()):
+        defined = [r["voc"] for r in members if r["voc"] is not None]
         out.setdefault(group, {}).setdefault(density, {})[method] = {
-            "voc": float(np.mean(defined)) if defined else None, "trajectories": len(values),
-            "undefined": len(values) - len(defined),
+            "voc": float(np.mean(defined)) if defined else None, "trajectories": len(members),
+            "undefined": len(members) - len(defined), "unparsable": sum(r.get("unparsable", 0) for r in members),
+            "answers": sum(r.get("answers", 0) for r in members),
         }  # fmt: skip
     return out
+
+
+def unparsable_by_method(curves: list[Curves], methods: list[str]) -> dict[str, dict[str, int]]:
+    """Over every curve evaluated (every density): the unparsable answers each method read, and all it read."""
+    return {m: {"unparsable": sum(c.unparsable.get(m, 0) for c in curves),
+                "answers": sum(c.answers.get(m, 0) for c in curves)} for m in methods}  # fmt: skip
+
+
+def judgment_row(case: EpisodeCase, curve: Curves, config: EvalConfig) -> dict[str, Any]:
+    """The episode's verdict from its time-ordered judged curve; `undetermined` past the unparsable share."""
+    order = np.argsort(curve.frames)
+    unparsable, answers = curve.unparsable[JUDGED_PERSPECTIVE], curve.answers[JUDGED_PERSPECTIVE]
+    label = judge_episode(curve.progress[JUDGED_PERSPECTIVE][order], unparsable, answers, config.thresholds,
+                          config.max_unparsable)  # fmt: skip
+    e = case.episode
+    return {"episode_id": e["episode_id"], "task": e["task"], "outcome": e["outcome"], "judged": label,
+            "correct": OUTCOME_OF[label] == e["outcome"], "unparsable": unparsable, "answers": answers}  # fmt: skip
 
 
 def evaluate(corpus: Corpus, model: HopModel, image_size: int | None, config: EvalConfig) -> dict[str, Any]:
@@ -114,7 +151,7 @@ def evaluate(corpus: Corpus, model: HopModel, image_size: int | None, config: Ev
     voc_cases = [c for c in cases if c.episode["outcome"] in config.voc_outcomes]
     rng = np.random.default_rng(config.seed)
     robust = {c.episode["episode_id"] for c in voc_cases[:5]}  # the trajectories compared across strides
-    rows, dense_curves = [], {}
+    rows, dense_curves, evaluated = [], {}, []
     methods = [*PERSPECTIVES, *BASELINES]
     with progress_bar() as progress:
         bar = progress.add_task(
@@ -131,25 +168,15 @@ def evaluate(corpus: Corpus, model: HopModel, image_size: int | None, config: Ev
             shown = [list(rng.permutation(f)) if config.shuffled else f for f in frames]
             looked_at = [read[c.episode["episode_id"]].at(f) for c, f in zip(chosen, shown, strict=True)]
             for case, curve in zip(chosen, _curves(model, looked_at, config), strict=True):
+                evaluated.append(curve)
                 if density == "dense":
                     dense_curves[case.episode["episode_id"]] = curve
                 if case.episode["outcome"] not in config.voc_outcomes:
                     continue
-                for method in methods:
-                    rows.append({
-                        "episode_id": case.episode["episode_id"], "source": case.episode["source"],
-                        "task": case.episode["task"], "domain": case.episode["domain"], "density": density,
-                        "method": method, "voc": voc(curve.progress[method], np.asarray(curve.frames)),
-                    })  # fmt: skip
+                rows += [voc_row(case, density, method, curve, config.max_unparsable) for method in methods]
             progress.advance(bar)
-        judgments = []
-        for case in cases if "dense" in config.densities else []:
-            curve = dense_curves[case.episode["episode_id"]]
-            order = np.argsort(curve.frames)
-            label = judge(curve.progress[JUDGED_PERSPECTIVE][order], config.thresholds)
-            judgments.append({"episode_id": case.episode["episode_id"], "task": case.episode["task"],
-                              "outcome": case.episode["outcome"], "judged": label,
-                              "correct": OUTCOME_OF[label] == case.episode["outcome"]})  # fmt: skip
+        judgments = [judgment_row(case, dense_curves[case.episode["episode_id"]], config)
+                     for case in (cases if "dense" in config.densities else [])]  # fmt: skip
         progress.advance(bar)
         reusable = {} if config.shuffled else dense_curves
         robustness = interval_robustness(model, read, voc_cases[:5], config, reusable, progress, bar)
@@ -159,22 +186,28 @@ def evaluate(corpus: Corpus, model: HopModel, image_size: int | None, config: Ev
         "voc_overall": aggregate_voc([r | {"all": "all"} for r in rows], "all").get("all", {}),
         "voc_by": {key: aggregate_voc(rows, key) for key in ("source", "task", "domain")},
         "judgments": judgments, "judgment": judgment_table(judgments), "robustness": robustness,
+        "unparsable": unparsable_by_method(evaluated, methods),
         "curves": dense_curves, "cases": {c.episode["episode_id"]: c.episode for c in cases},
     }  # fmt: skip
 
 
 def judgment_table(judgments: list[dict[str, Any]]) -> dict[str, Any]:
-    """Accuracy and the confusion matrix (true outcome x judged label) per task and overall."""
+    """Accuracy and the confusion matrix (true outcome x judged label) per task and overall.
+
+    An undetermined episode has its own column and counts as not correct: a model that cannot answer never
+    raises its accuracy by leaving hard episodes out.
+    """
     outcomes = ("success", "partial", "failure")
 
     def table(rows):
-        matrix = {o: {j: 0 for j in JUDGMENTS} for o in outcomes}
+        matrix = {o: {j: 0 for j in LABELS} for o in outcomes}
         for r in rows:
             if r["outcome"] in matrix:
                 matrix[r["outcome"]][r["judged"]] += 1
         scored = [r for r in rows if r["outcome"] in matrix]
         accuracy = sum(r["correct"] for r in scored) / len(scored) if scored else None
-        return {"accuracy": accuracy, "episodes": len(scored), "confusion": matrix}
+        undetermined = sum(r["judged"] == UNDETERMINED for r in scored)
+        return {"accuracy": accuracy, "episodes": len(scored), "undetermined": undetermined, "confusion": matrix}
 
     by_task = defaultdict(list)
     for r in judgments:

@@ -1,13 +1,15 @@
 """Batched multi-perspective progress of whole episodes: every hop of every episode in as few model calls as possible.
 
 For T evaluation frames an episode needs 3T - 1 hops: incremental H(s_{t-1}, s_t),
-forward H(s_init, s_t) and backward H(s_goal, s_t). They are predicted together,
-for many episodes at once, then turned into curves with grm/fusion.py.
+forward H(s_init, s_t) and backward H(s_goal, s_t) (2T - 1 without a goal picture:
+no backward). They are predicted together, for many episodes at once, then turned
+into curves with grm/fusion.py; an unparsable answer (NaN) holds progress there and
+is counted per method.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -19,6 +21,7 @@ from grm.fusion import (
     consistent_progress,
     forward_progress,
     fused_progress,
+    held_curve,
     incremental_progress,
 )
 from grm.models.hop_model import HopModel
@@ -74,13 +77,13 @@ def load_episode_frames(
 
 
 def perspective_samples(ep: EpisodeFrames) -> list[PairSample]:
-    """Incremental (t-1 -> t), forward (init -> t) and backward (goal -> t) samples, in that order."""
+    """Incremental (t-1 -> t), forward (init -> t) and, with a goal, backward (goal -> t) samples, in that order."""
     at = [{v: ep.pictures[v][t] for v in ep.pictures} for t in range(len(ep.frames))]
-    goal = ep.goal or ep.init
     task, views = ep.episode["task"], ep.episode["views"]
     samples = [hop_sample(task, views, ep.init, ep.goal, at[t - 1], at[t]) for t in range(1, len(at))]
     samples += [hop_sample(task, views, ep.init, ep.goal, ep.init, at[t]) for t in range(len(at))]
-    samples += [hop_sample(task, views, ep.init, ep.goal, goal, at[t]) for t in range(len(at))]
+    if ep.goal is not None:  # without a goal there is no backward perspective to ask for
+        samples += [hop_sample(task, views, ep.init, ep.goal, ep.goal, at[t]) for t in range(len(at))]
     return samples
 
 
@@ -88,21 +91,23 @@ def perspective_samples(ep: EpisodeFrames) -> list[PairSample]:
 class Hops:
     incremental: np.ndarray  # (T - 1,)
     forward: np.ndarray  # (T,)
-    backward: np.ndarray  # (T,)
+    backward: np.ndarray  # (T,); all NaN without a goal (never asked)
+    goal: bool = True  # False: no goal picture, so no backward perspective
 
 
 def predict_hops(model: HopModel, episodes: list[EpisodeFrames], batch_size: int | None = None) -> list[Hops]:
-    """All 3T - 1 hops of every episode through one batched prediction."""
+    """All hops of every episode (3T - 1, or 2T - 1 without a goal) through one batched prediction."""
     samples, spans = [], []
     for ep in episodes:
         made = perspective_samples(ep)
-        spans.append((len(samples), len(ep.frames)))
+        spans.append((len(samples), len(ep.frames), ep.goal is not None))
         samples.extend(made)
     predicted = model.predict(samples, batch_size=batch_size)
     out = []
-    for start, t in spans:
-        chunk = predicted[start : start + 3 * t - 1]
-        out.append(Hops(chunk[: t - 1], chunk[t - 1 : 2 * t - 1], chunk[2 * t - 1 :]))
+    for start, t, goal in spans:
+        chunk = predicted[start : start + (3 if goal else 2) * t - 1]
+        backward = chunk[2 * t - 1 :] if goal else np.full(t, np.nan)
+        out.append(Hops(chunk[: t - 1], chunk[t - 1 : 2 * t - 1], backward, goal))
     return out
 
 
@@ -112,18 +117,32 @@ class Curves:
     hops: Hops
     progress: dict[str, np.ndarray]  # perspective -> (T,)
     weights: np.ndarray  # consistency weight w_t
+    unparsable: dict[str, int] = field(default_factory=dict)  # method -> hops it reads that held no usable answer
+    answers: dict[str, int] = field(default_factory=dict)  # method -> hops it reads
+
+
+def _count_unparsable(hops: Hops) -> tuple[dict[str, int], dict[str, int]]:
+    """Per perspective: how many of the hops it reads were unparsable (NaN), and how many it reads."""
+    read = {"incremental": [hops.incremental], "forward": [hops.forward],
+            "backward": [hops.backward] if hops.goal else []}  # fmt: skip
+    asked = [hops.incremental, hops.forward, *([hops.backward] if hops.goal else [])]
+    read |= {"fused": asked, "fused+consistency": asked}
+    unparsable = {m: int(sum(np.isnan(h).sum() for h in arrays)) for m, arrays in read.items()}
+    return unparsable, {m: int(sum(len(h) for h in arrays)) for m, arrays in read.items()}
 
 
 def progress_curves(frames: list[int], hops: Hops, alpha: float = PAPER_LIBERO_ALPHA, eps: float = 1e-3,
                     no_goal: bool = False) -> Curves:  # fmt: skip
-    """Every perspective's curve; without a goal, backward (and what needs it) falls back to forward."""
-    backward = hops.forward if no_goal else hops.backward
-    consistent, weights = consistent_progress(hops.incremental, hops.forward, backward, alpha, eps)
+    """Every perspective's curve. Without a goal (`no_goal`, or hops predicted without one) the backward
+    perspective does not exist (its curve is NaN) and the fusions use incremental + forward (grm/fusion.py)."""
+    goal = hops.goal and not no_goal
+    consistent, weights = consistent_progress(hops.incremental, hops.forward, hops.backward, alpha, eps, goal=goal)
     progress = {
         "incremental": incremental_progress(hops.incremental),
-        "forward": forward_progress(hops.forward),
-        "backward": backward_progress(backward) if not no_goal else forward_progress(hops.forward),
-        "fused": fused_progress(hops.incremental, hops.forward, backward),
+        "forward": held_curve(forward_progress(hops.forward)),
+        "backward": held_curve(backward_progress(hops.backward)) if goal else np.full(len(frames), np.nan),
+        "fused": fused_progress(hops.incremental, hops.forward, hops.backward, goal=goal),
         "fused+consistency": consistent,
     }
-    return Curves(list(frames), hops, progress, weights)
+    unparsable, answers = _count_unparsable(Hops(hops.incremental, hops.forward, hops.backward, goal))
+    return Curves(list(frames), hops, progress, weights, unparsable, answers)

@@ -15,7 +15,7 @@ from grm.console import progress_bar
 from grm.eval.frame_choice import DENSITIES
 from grm.eval.recording import write_episode_recording
 from grm.figures import plt, save_png
-from grm.judgment import JUDGMENTS
+from grm.judgment import LABELS
 from grm.stages import publish_directory
 
 BREAKDOWN_METHODS = ("fused+consistency", "distance-to-goal")
@@ -43,13 +43,21 @@ def voc_table(results: dict[str, Any]) -> str:
 
 def judgment_markdown(results: dict[str, Any]) -> str:
     """Table 2 layout: accuracy per task, and the confusion matrix over every judged episode."""
-    lines = ["| task | episodes | accuracy |", "| --- | --- | --- |"]
+    lines = ["| task | episodes | accuracy | undetermined |", "| --- | --- | --- | --- |"]
     for task, t in [*results["judgment"]["by_task"].items(), ("all", results["judgment"]["overall"])]:
         accuracy = "n/a" if t["accuracy"] is None else f"{t['accuracy']:.2f}"
-        lines.append(f"| {task} | {t['episodes']} | {accuracy} |")
+        lines.append(f"| {task} | {t['episodes']} | {accuracy} | {t['undetermined']} |")
     matrix = results["judgment"]["overall"]["confusion"]
-    lines += ["", "| outcome \\ judged | " + " | ".join(JUDGMENTS) + " |", "|" + " --- |" * (len(JUDGMENTS) + 1)]
-    lines += [f"| {o} | " + " | ".join(str(row[j]) for j in JUDGMENTS) + " |" for o, row in matrix.items()]
+    lines += ["", "| outcome \\ judged | " + " | ".join(LABELS) + " |", "|" + " --- |" * (len(LABELS) + 1)]
+    lines += [f"| {o} | " + " | ".join(str(row[j]) for j in LABELS) + " |" for o, row in matrix.items()]
+    return "\n".join(lines)
+
+
+def unparsable_markdown(results: dict[str, Any]) -> str:
+    """Per method: the model's answers it read that could not be parsed (NaN hops), over every evaluated curve."""
+    lines = ["| method | unparsable answers | answers read |", "| --- | --- | --- |"]
+    for method, counts in results["unparsable"].items():
+        lines.append(f"| {method} | {counts['unparsable']} | {counts['answers']} |")
     return "\n".join(lines)
 
 
@@ -95,10 +103,10 @@ def plot_robustness(robustness: dict[str, Any], path: Path) -> None:
 
 def plot_confusion(results: dict[str, Any], path: Path) -> None:
     matrix = results["judgment"]["overall"]["confusion"]
-    values = np.array([[row[j] for j in JUDGMENTS] for row in matrix.values()])
-    fig, ax = plt.subplots(figsize=(4, 3.5))
+    values = np.array([[row[j] for j in LABELS] for row in matrix.values()])
+    fig, ax = plt.subplots(figsize=(5, 3.5))
     ax.imshow(values, cmap="Blues")
-    ax.set(xticks=range(len(JUDGMENTS)), xticklabels=JUDGMENTS, yticks=range(len(matrix)), yticklabels=list(matrix),
+    ax.set(xticks=range(len(LABELS)), xticklabels=LABELS, yticks=range(len(matrix)), yticklabels=list(matrix),
            xlabel="judged", ylabel="outcome", title="Completion judgment")  # fmt: skip
     for (i, j), v in np.ndenumerate(values):
         ax.text(j, i, str(v), ha="center", va="center")
@@ -168,8 +176,10 @@ def _write_report_files(results: dict[str, Any], out: Path, plots: int, recordin
         "", "## VOC (Spearman rank correlation of progress with time)", "", voc_table(results), "",
         "### Per dataset", "", voc_breakdown(results, "source", BREAKDOWN_METHODS), "",
         "### Per task", "", voc_breakdown(results, "task", BREAKDOWN_METHODS), "",
-        "## Completion judgment (SE / PSE / FE, eq. 15, from fused + consistency progress)", "",
+        "## Completion judgment (SE / PSE / FE, eq. 58, from fused + consistency progress)", "",
+        f"An episode with more than {c['max_unparsable']:.0%} of its answers unparsable is undetermined.", "",
         judgment_markdown(results), "",
+        "## Unparsable answers (held progress; never read as 0)", "", unparsable_markdown(results), "",
         "## Robustness to the interval", "",
         f"Mean |difference| from the finest stride: {divergence or 'not measured'}.", "", " ".join(pictures), "",
         "## Episodes", "", *[f"![{eid}](plots/{_stem(eid)}.png)" for eid in episode_ids], "",

@@ -1,11 +1,16 @@
 """The GRM as an RL reward: consistency-checked progress online, shaped to leave the optimal policy unchanged.
 
-`GRMReward` keeps, per environment, the task, s_init, the goal and Phi(s). Each
-`step` asks the model for the three hops of every environment in one batch
-(incremental s -> s', forward s_init -> s', backward s_goal -> s'), updates Phi
-with the conservative rule of eq. 9-11 (or the plain fusion of eq. 8) and
-returns r = r_gold + gamma Phi(s') - Phi(s) (eq. 12-13). The naive
-r = Phi(s') - Phi(s) is there to measure the semantic trap, not to train with.
+`GRMReward` keeps, per environment, the task, s_init, the goal and Phi(s), with
+Phi*(s_0) = 0 at reset (the paper's rule, after eq. 5). Each `step` asks the model
+for the hops of every environment in one batch (incremental s -> s', forward
+s_init -> s', and backward s_goal -> s' where there is a goal), updates Phi with
+the conservative rule of eq. 9-11 (or the plain fusion of eq. 8) and returns
+r = r_gold + gamma Phi(s') - Phi(s) (eq. 13-14). Without a goal picture only the
+incremental and forward perspectives exist: the fusion is their mean and the
+consistency check, which compares the forward and backward anchors, is off
+(grm/fusion.py). An unparsable answer holds Phi, with the same rule as the offline
+curves. The naive r = Phi(s') - Phi(s) is there to measure the semantic trap, not
+to train with.
 
 `GRMRewardWrapper` and `GRMRewardVectorWrapper` put it under a gymnasium
 environment; `pictures` turns an observation into {canonical view: HxWx3 uint8}.
@@ -13,6 +18,7 @@ environment; `pictures` turns an observation into {canonical view: HxWx3 uint8}.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -21,7 +27,7 @@ import cv2
 import gymnasium as gym
 import numpy as np
 
-from grm.fusion import PAPER_LIBERO_ALPHA, consistent_step, fused_step
+from grm.fusion import PAPER_LIBERO_ALPHA, START_PROGRESS, answered, consistent_step, fused_step
 from grm.models.hop_model import HopModel
 from grm.models.samples import Pictures, hop_sample
 from grm.shaping import DEFAULT_DELTA, gold_reward, grm_reward, naive_reward
@@ -35,7 +41,7 @@ class RewardConfig:
     delta: float = DEFAULT_DELTA  # r_gold = 1 once Phi(s') >= 1 - delta
     alpha: float = PAPER_LIBERO_ALPHA  # consistency sensitivity (eq. 10)
     eps: float = 1e-3
-    consistency: bool = True  # eq. 9-11; False: the plain fusion of eq. 8
+    consistency: bool = True  # eq. 9-11; False: the plain fusion of eq. 8 (without a goal the check is off anyway)
     naive: bool = False  # r = Phi(s') - Phi(s), the semantic trap (for comparison)
     batch_size: int | None = None  # hops per model call; None: the model's own default
 
@@ -50,7 +56,8 @@ class RewardStep:
     previous_progress: np.ndarray  # Phi(s)
     gold: np.ndarray  # r_gold
     weight: np.ndarray  # consistency weight w (1 without the check, 0 where the model gave no usable hop)
-    hops: np.ndarray  # (n, 3): incremental, forward, backward; NaN where the model gave no usable answer
+    hops: np.ndarray  # (n, 3): incremental, forward, backward; NaN where the model gave no usable answer (or, for
+    # backward, where the environment has no goal picture: never asked)
 
 
 _ONE_GOAL = (dict, type(None))  # a goal picture set shared by every environment, or none
@@ -92,44 +99,47 @@ class GRMReward:
             out[view] = picture
         return out
 
-    def _hops(self, envs: Sequence[int], after: list[Pictures], before: list[Pictures] | None) -> np.ndarray:
-        """(len(envs), 3) hops: before -> after (0 when `before` is None), init -> after, goal -> after.
+    def _hops(self, envs: Sequence[int], after: list[Pictures], before: list[Pictures]) -> np.ndarray:
+        """(len(envs), 3) hops: before -> after, init -> after, goal -> after (NaN, never asked, without a goal).
 
         One batched prediction for every environment; NaN where the model gave no usable answer.
         """
-        samples = []
+        samples, asked = [], []
         for k, i in enumerate(envs):
-            init, goal = self.init[i], self.goal[i]
-            if before is not None:
-                samples.append(hop_sample(self.tasks[i], self.views, init, goal, before[k], after[k]))
-            samples.append(hop_sample(self.tasks[i], self.views, init, goal, init, after[k]))
-            samples.append(hop_sample(self.tasks[i], self.views, init, goal, goal or init, after[k]))
-        predicted = self.model.predict(samples, self.config.batch_size).reshape(len(envs), -1)
-        hops = predicted if before is not None else np.column_stack([np.zeros(len(envs)), predicted])
-        no_goal = np.array([self.goal[i] is None for i in envs], dtype=bool)
-        hops[no_goal, 2] = hops[no_goal, 1]  # without a goal the backward view falls back to the forward one
+            init, goal, task = self.init[i], self.goal[i], self.tasks[i]
+            samples.append(hop_sample(task, self.views, init, goal, before[k], after[k]))
+            samples.append(hop_sample(task, self.views, init, goal, init, after[k]))
+            if goal is not None:
+                samples.append(hop_sample(task, self.views, init, goal, goal, after[k]))
+            asked += [(k, 0), (k, 1), *([(k, 2)] if goal is not None else [])]
+        predicted = self.model.predict(samples, self.config.batch_size)
+        hops = np.full((len(envs), 3), np.nan)
+        rows, columns = np.array(asked).T
+        hops[rows, columns] = predicted
         return hops
 
-    def _update(self, previous: np.ndarray, hops: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(Phi(s'), w); an environment with an unusable hop keeps its Phi (weight 0) instead of a made-up step."""
-        c, answered = self.config, ~np.isnan(hops).any(axis=1)
-        hops = np.where(answered[:, None], hops, 0.0)
+    def _has_goal(self, envs: Sequence[int]) -> np.ndarray:
+        return np.array([self.goal[i] is not None for i in envs], dtype=bool)
+
+    def _update(self, previous: np.ndarray, hops: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(Phi(s'), w); an environment with an unusable hop keeps its Phi (weight 0): grm/fusion.py's rule."""
+        c = self.config
         if c.consistency:
-            progress, weight = consistent_step(previous, hops[:, 0], hops[:, 1], hops[:, 2], c.alpha, c.eps)
-        else:
-            progress, weight = fused_step(previous, hops[:, 0], hops[:, 1], hops[:, 2]), np.ones(len(previous))
-        return np.where(answered, progress, previous), np.where(answered, weight, 0.0)
+            return consistent_step(previous, hops[:, 0], hops[:, 1], hops[:, 2], c.alpha, c.eps, goal=goal)
+        progress = fused_step(previous, hops[:, 0], hops[:, 1], hops[:, 2], goal=goal)
+        return progress, np.where(answered(hops[:, 0], hops[:, 1], np.where(goal, hops[:, 2], 0.0)), 1.0, 0.0)
 
     def reset(self, observations: Sequence[Pictures], tasks: str | Sequence[str],
-              goals: Pictures | Sequence[Pictures | None] | None = None,
+              goal: Pictures | Sequence[Pictures | None] | None = None,
               envs: Sequence[int] | None = None) -> np.ndarray:  # fmt: skip
-        """Start episodes from `observations` (s_init); Phi(s_0) of each. `envs=None` (re)starts all of them.
+        """Start episodes from `observations` (s_init, so Phi*(s_0) = 0). `envs=None` (re)starts all of them.
 
-        `goals`: one goal picture set for all, one per environment, or None to use no
-        goal (for models trained with context dropout).
+        `goal`: one goal picture set for all, one per environment, or None to use no
+        goal (for models trained with context dropout): then only the incremental and
+        forward perspectives are used and the consistency check is off.
         """
         n = len(observations)
-        tasks, goals = _per_env(tasks, str, n), _per_env(goals, _ONE_GOAL, n)
+        tasks, goals = _per_env(tasks, str, n), _per_env(goal, _ONE_GOAL, n)
         if len(tasks) != n or len(goals) != n:
             raise ValueError(f"reset: {n} observations but {len(tasks)} tasks and {len(goals)} goals")
         if envs is None:
@@ -138,14 +148,15 @@ class GRMReward:
             self.progress, self.views = np.zeros(n), sorted(observations[0]) if n else []
         elif len(envs) != n or any(not 0 <= i < self.num_envs for i in envs):
             raise ValueError(f"reset: envs {list(envs)} must name {n} of the {self.num_envs} environments")
-        for i, observation, task, goal in zip(envs, observations, tasks, goals, strict=True):
+        for i, observation, task, one_goal in zip(envs, observations, tasks, goals, strict=True):
             self.tasks[i] = task
             self.init[i] = self.last[i] = self._pictures(observation, f"reset of environment {i}")
-            self.goal[i] = None if goal is None else self._pictures(goal, f"goal of environment {i}")
-        hops = self._hops(envs, [self.init[i] for i in envs], before=None)  # no incremental step into s_0
-        progress, _ = self._update(np.zeros(len(envs)), hops)
-        self.progress[list(envs)] = progress
-        return progress
+            self.goal[i] = None if one_goal is None else self._pictures(one_goal, f"goal of environment {i}")
+        if self.config.consistency and not self._has_goal(envs).all():
+            warnings.warn("GRMReward: no goal picture, so no backward perspective and no consistency check: "
+                          "progress is the mean of the incremental and forward perspectives", stacklevel=2)  # fmt: skip
+        self.progress[list(envs)] = START_PROGRESS  # Phi*(s_0) = 0: nothing to ask the model
+        return np.full(len(envs), START_PROGRESS)
 
     def step(self, observations: Sequence[Pictures], envs: Sequence[int] | None = None) -> RewardStep:
         """Reward for moving to `observations` (s') in each environment (`envs`: a subset, in that order)."""
@@ -157,7 +168,7 @@ class GRMReward:
         after = [self._pictures(o, f"step of environment {i}") for i, o in zip(envs, observations, strict=True)]
         hops = self._hops(envs, after, before=[self.last[i] for i in envs])
         previous = self.progress[envs]
-        progress, weight = self._update(previous, hops)
+        progress, weight = self._update(previous, hops, self._has_goal(envs))
         c = self.config
         reward = naive_reward(previous, progress) if c.naive else grm_reward(previous, progress, c.gamma, c.delta)
         self.progress[envs] = progress
@@ -212,20 +223,20 @@ class GRMRewardVectorWrapper(gym.vector.VectorWrapper):
 
     def __init__(self, env: gym.vector.VectorEnv, reward: GRMReward, tasks: str | Sequence[str],
                  pictures: Callable[[gym.vector.VectorEnv, Any], list[Pictures]],
-                 goals: Pictures | Sequence[Pictures | None] | None = None, mode: str = "replace"):  # fmt: skip
+                 goal: Pictures | Sequence[Pictures | None] | None = None, mode: str = "replace"):  # fmt: skip
         super().__init__(env)
         autoreset = env.metadata.get("autoreset_mode", gym.vector.AutoresetMode.NEXT_STEP)
         if autoreset != gym.vector.AutoresetMode.NEXT_STEP:
             raise ValueError(f"GRMRewardVectorWrapper needs next-step autoreset, the vector env uses {autoreset}")
         if mode not in REWARD_MODES:
             raise ValueError(f"mode must be one of {', '.join(REWARD_MODES)}, got {mode!r}")
-        self.grm, self.tasks, self.pictures, self.goals, self.mode = reward, tasks, pictures, goals, mode
+        self.grm, self.tasks, self.pictures, self.goal, self.mode = reward, tasks, pictures, goal, mode
         self._ended = np.zeros(env.num_envs, dtype=bool)
 
     def reset(self, **kwargs):
         observations, info = self.env.reset(**kwargs)
         self._ended[:] = False
-        progress = self.grm.reset(self.pictures(self.env, observations), self.tasks, self.goals)
+        progress = self.grm.reset(self.pictures(self.env, observations), self.tasks, self.goal)
         return observations, {**info, "grm_progress": progress.copy()}
 
     def step(self, actions):
@@ -234,7 +245,7 @@ class GRMRewardVectorWrapper(gym.vector.VectorWrapper):
         restarted, stepped = np.flatnonzero(self._ended), np.flatnonzero(~self._ended)
         grm = np.zeros(self.num_envs)
         if restarted.size:
-            tasks, goals = _per_env(self.tasks, str, self.num_envs), _per_env(self.goals, _ONE_GOAL, self.num_envs)
+            tasks, goals = _per_env(self.tasks, str, self.num_envs), _per_env(self.goal, _ONE_GOAL, self.num_envs)
             self.grm.reset([pictures[i] for i in restarted], [tasks[i] for i in restarted],
                            [goals[i] for i in restarted], envs=restarted)  # fmt: skip
         if stepped.size:

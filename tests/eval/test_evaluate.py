@@ -51,8 +51,14 @@ def test_robustness_compares_each_stride_with_the_finest(results):
 def test_no_goal_and_shuffled_variants(trained):
     corpus, _, model = trained
     blind = evaluate(corpus, model, 32, EvalConfig(densities=("dense",), robustness_strides=(), no_goal=True))
-    for curve in blind["curves"].values():
-        np.testing.assert_allclose(curve.progress["backward"], curve.progress["forward"])
+    for curve in blind["curves"].values():  # no goal: no backward perspective, fusion of incremental + forward
+        t = len(curve.frames)
+        assert np.isnan(curve.progress["backward"]).all() and np.isnan(curve.hops.backward).all()
+        assert curve.answers == {"incremental": t - 1, "forward": t, "backward": 0, "fused": 2 * t - 1,
+                                 "fused+consistency": 2 * t - 1}  # fmt: skip
+        np.testing.assert_allclose(curve.weights, 1.0)  # the consistency check needs both anchors: off
+        assert curve.progress["fused+consistency"][-1] > 0.6  # and progress still rises to the end
+    assert [j["judged"] for j in blind["judgments"]] == ["SE", "SE"]
     assert blind["robustness"] is None
     shuffled = evaluate(corpus, model, 32, EvalConfig(densities=("dense",), robustness_strides=(), shuffled=True))
     for eid, curve in shuffled["curves"].items():
@@ -63,8 +69,47 @@ def test_undefined_trajectories_are_counted_not_scored():
     rows = [{"g": "a", "density": "dense", "method": "m", "voc": v} for v in (0.5, None, 1.0)]
     rows.append({"g": "b", "density": "dense", "method": "m", "voc": None})
     table = aggregate_voc(rows, "g")
-    assert table["a"]["dense"]["m"] == {"voc": 0.75, "trajectories": 3, "undefined": 1}
-    assert table["b"]["dense"]["m"] == {"voc": None, "trajectories": 1, "undefined": 1}
+    assert table["a"]["dense"]["m"] == {"voc": 0.75, "trajectories": 3, "undefined": 1, "unparsable": 0, "answers": 0}
+    assert table["b"]["dense"]["m"] == {"voc": None, "trajectories": 1, "undefined": 1, "unparsable": 0, "answers": 0}
+
+
+class Garbled:
+    """The trained model, but every third answer unparsable (NaN), as a VLM that writes no score would give."""
+
+    def __init__(self, model):
+        self.model, self.image_size = model, model.image_size
+
+    def predict(self, samples, batch_size=None):
+        out = self.model.predict(samples, batch_size).copy()
+        out[::3] = np.nan
+        return out
+
+
+def test_unparsable_answers_make_episodes_undetermined_and_are_counted(trained, tmp_path):
+    corpus, _, model = trained
+    results = evaluate(corpus, Garbled(model), 32, EvalConfig(densities=("dense",), robustness_strides=()))
+    for j in results["judgments"]:  # about a third of the answers: past the 10% share
+        assert j["judged"] == "undetermined" and j["correct"] is False and j["unparsable"] > 0.3 * j["answers"]
+    overall = results["judgment"]["overall"]
+    assert overall["accuracy"] == 0.0 and overall["undetermined"] == 2
+    assert overall["confusion"]["success"] == {"SE": 0, "PSE": 0, "FE": 0, "undetermined": 2}
+    for method in PERSPECTIVES:  # VOC undefined, never scored on a curve built from a third of made-up steps
+        assert results["voc_overall"]["dense"][method]["voc"] is None
+        assert results["voc_overall"]["dense"][method]["undefined"] == 2
+    assert results["voc_overall"]["dense"]["random"]["voc"] is not None  # the baselines read no answer
+    for curve in results["curves"].values():
+        for values in curve.progress.values():
+            assert not np.isnan(values).any()  # held, not spread
+    counts = results["unparsable"]
+    answers = sum(3 * len(c.frames) - 1 for c in results["curves"].values())
+    assert counts["fused+consistency"]["answers"] == answers and counts["random"] == {"unparsable": 0, "answers": 0}
+    assert counts["fused+consistency"]["unparsable"] == counts["incremental"]["unparsable"] + counts["forward"][
+        "unparsable"] + counts["backward"]["unparsable"] > 0  # fmt: skip
+    out = write_report(results, tmp_path / "report", plots=0, recordings=0)
+    assert json.loads((out / "metrics.json").read_text())["unparsable"] == counts
+    text = (out / "report.md").read_text()
+    n = counts["fused+consistency"]["unparsable"]
+    assert f"| fused+consistency | {n} | {answers} |" in text and "| all | 2 | 0.00 | 2 |" in text
 
 
 def entity_chunks(path):
@@ -79,7 +124,7 @@ def test_report_holds_tables_plots_and_a_recording_per_episode(results, tmp_path
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["voc_overall"]["dense"]["fused"]["trajectories"] == 2 and "curves" not in metrics
     text = (out / "report.md").read_text()
-    assert "| fused+consistency |" in text and "| distance-to-goal |" in text and "| all | 2 | 1.00 |" in text
+    assert "| fused+consistency |" in text and "| distance-to-goal |" in text and "| all | 2 | 1.00 | 0 |" in text
     pngs = sorted(p.name for p in (out / "plots").iterdir())
     assert len(pngs) == 3 and {"confusion.png", "interval_robustness.png"} <= set(pngs)
     assert all((out / "plots" / p).read_bytes()[:4] == b"\x89PNG" for p in pngs)

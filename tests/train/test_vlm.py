@@ -9,10 +9,10 @@ from typer.testing import CliRunner
 from grm.cli import app
 from grm.models.hop_model import load_hop_model
 from grm.models.samples import PairSample
-from grm.models.vlm.grammar import ANSWERS
+from grm.models.vlm.grammar import ANSWERS, ScoreGrammar, ScoreTokens, UnsupportedTokenizerError
 from grm.models.vlm.model import VlmGRM
 from grm.models.vlm.prompt import hop_messages
-from grm.models.vlm.tiny import write_tiny_checkpoint
+from grm.models.vlm.tiny import tiny_tokenizer, write_tiny_checkpoint
 from grm.score_text import parse_score
 from grm.train.vlm import VlmTrainOptions, parameter_groups, prepare_model
 from grm.vocabulary import ROLES
@@ -133,3 +133,62 @@ def test_shipped_accelerate_configs_parse(name, kind, machines):
         assert config.deepspeed_config["zero_stage"] == 3 and config.deepspeed_config["zero3_save_16bit_model"]
         launcher = config.deepspeed_config.get("deepspeed_multinode_launcher")
         assert launcher == ("standard" if machines > 1 else None)  # standard: torchrun on each node, no ssh
+
+
+def multi_character_tokenizer(drop: tuple[str, ...] = ()):
+    """A byte-level BPE whose vocabulary has no single-character token at all: answers come in 2 tokens.
+
+    `<score>+` / `<score>-` then `N%</score>`, plus `<score>0%</score>`, and a decoy `<score>+100` that nothing
+    finishes (no `%</score>` token): a grammar that only checks prefixes walks into it and stops unfinished.
+    """
+    from tokenizers import Tokenizer, decoders, models, pre_tokenizers
+    from transformers import PreTrainedTokenizerFast
+
+    pieces = ["<score>+", "<score>-", "<score>0%</score>", "<score>+100", *(f"{n}%</score>" for n in range(1, 101))]
+    vocab = {t: i for i, t in enumerate(["<|endoftext|>", "<|im_end|>", *(p for p in pieces if p not in drop)])}
+    tokenizer = Tokenizer(models.BPE(vocab=vocab, merges=[]))
+    tokenizer.pre_tokenizer = pre_tokenizers.ByteLevel(add_prefix_space=False)
+    tokenizer.decoder = decoders.ByteLevel()
+    return PreTrainedTokenizerFast(tokenizer_object=tokenizer, eos_token="<|im_end|>", pad_token="<|endoftext|>")
+
+
+def constrained_walks(tokenizer, tokens, choose=None, limit=25):
+    """Every answer the grammar lets a generation write (`choose=None`: all paths), as decoded texts."""
+    grammar = ScoreGrammar(tokenizer, prompt_length=1, tokens=tokens)
+    finished, stack = [], [[tokenizer.pad_token_id]]
+    while stack:
+        ids = stack.pop()
+        scores = grammar(torch.tensor([ids]), torch.zeros(1, len(tokenizer)))[0]
+        allowed = torch.nonzero(scores == 0).flatten().tolist()
+        assert allowed and len(ids) <= limit
+        if allowed == [tokenizer.eos_token_id]:
+            finished.append(tokenizer.decode(ids[1:], skip_special_tokens=True))
+            continue
+        stack += [ids + [t] for t in (allowed if choose is None else [choose(allowed)])]
+    return finished
+
+
+def test_a_tokenizer_without_single_characters_is_fully_constrained():
+    tokenizer = multi_character_tokenizer()
+    tokens = ScoreTokens(tokenizer)
+    written = constrained_walks(tokenizer, tokens)
+    assert sorted(written) == sorted(ANSWERS)  # every answer, each one way, and never the unfinished <score>+100
+    decoy = tokenizer.convert_tokens_to_ids("<score>+100")
+    assert decoy not in tokens.next_tokens("")
+
+
+def test_a_byte_level_bpe_with_single_characters_only_writes_answers():
+    tokenizer = tiny_tokenizer()
+    tokens = ScoreTokens(tokenizer)
+    rng = np.random.default_rng(0)
+    written = [w for _ in range(200) for w in constrained_walks(tokenizer, tokens, lambda a: a[rng.integers(len(a))])]
+    assert len(written) == 200 and set(written) <= ANSWERS
+    single = [tokenizer.convert_tokens_to_ids(c) for c in "<s"]
+    assert single[0] in tokens.next_tokens("") and single[1] in tokens.next_tokens("<")  # char by char works too
+
+
+def test_a_tokenizer_that_cannot_spell_every_answer_is_refused_at_load():
+    with pytest.raises(UnsupportedTokenizerError, match=r"cannot spell 2 of the 201 score answers .*'<score>\+57%"):
+        ScoreTokens(multi_character_tokenizer(drop=("57%</score>",)))
+    with pytest.raises(UnsupportedTokenizerError, match="cannot spell 201 of the 201"):
+        ScoreTokens(multi_character_tokenizer(drop=("<score>+", "<score>-", "<score>0%</score>", "<score>+100")))

@@ -13,7 +13,7 @@ from transformers import Qwen2_5_VLForConditionalGeneration, Qwen2_5_VLProcessor
 
 from grm.models.hop_model import HopModel, write_model_kind
 from grm.models.samples import PairSample
-from grm.models.vlm.grammar import ScoreGrammar
+from grm.models.vlm.grammar import ScoreGrammar, ScoreTokens
 from grm.models.vlm.prompt import answer_text, hop_messages
 from grm.score_text import ScoreFormatError, parse_score
 
@@ -47,6 +47,7 @@ class VlmGRM(HopModel):
                  options: VlmOptions | None = None):  # fmt: skip
         self.model, self.processor, self.options = model, processor, options or VlmOptions()
         self.tokenizer = processor.tokenizer
+        self.score_tokens = ScoreTokens(self.tokenizer)  # refuses, at load, a tokenizer that cannot spell every answer
         self.answer_start = self.tokenizer("<|im_start|>assistant\n", add_special_tokens=False)["input_ids"]
 
     def _prompts(self, samples: list[PairSample]) -> tuple[list[str], list[np.ndarray]]:
@@ -96,7 +97,7 @@ class VlmGRM(HopModel):
         with torch.no_grad():
             out = self.model.generate(
                 **batch.inputs, max_new_tokens=self.options.max_new_tokens, do_sample=False,
-                logits_processor=[ScoreGrammar(self.tokenizer, prompt_length)],
+                logits_processor=[ScoreGrammar(self.tokenizer, prompt_length, self.score_tokens)],
                 eos_token_id=self.tokenizer.eos_token_id, pad_token_id=self.tokenizer.pad_token_id,
             )  # fmt: skip
         self.model.train(was_training)

@@ -2,19 +2,33 @@
 
 import json
 import os
+import subprocess
+import sys
 
 import pytest
-from hypothesis import given
-from hypothesis import strategies as st
 
 from grm.fingerprint import fingerprint_tree
 from grm.manifest import Manifest, StageRecord
 from grm.splits import SplitFractions
 
+ASSIGN = (
+    "import json, sys; from grm.splits import SplitFractions; s = SplitFractions(val=0.3, test=0.3); "
+    "print(json.dumps([s.assign(f'src:episode_{i:06d}') for i in range(200)] + [s.assign(sys.argv[1])]))"
+)
 
-@given(st.text(min_size=1))
-def test_split_depends_only_on_the_id(episode_id):
-    assert SplitFractions().assign(episode_id) == SplitFractions().assign(episode_id)
+
+def assigned_in_a_fresh_process(hash_seed: str, extra_id: str) -> list[str]:
+    env = {**os.environ, "PYTHONHASHSEED": hash_seed}
+    done = subprocess.run([sys.executable, "-c", ASSIGN, extra_id], env=env, capture_output=True, text=True, check=True)
+    return json.loads(done.stdout)
+
+
+def test_split_depends_only_on_the_id_across_processes_and_hash_seeds():
+    # Python's salted hash() would pass a same-process comparison and fail here
+    runs = [assigned_in_a_fresh_process(seed, "ünïcode:episode/7") for seed in ("0", "1", "12345")]
+    assert runs[0] == runs[1] == runs[2]
+    assert runs[0][:4] == ["val", "train", "train", "test"]  # pinned: the sha256 of the id decides, forever
+    assert SplitFractions(val=0.3, test=0.3).assign("ünïcode:episode/7") == runs[0][-1]
 
 
 def test_split_fractions_are_honoured():

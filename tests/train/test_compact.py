@@ -143,6 +143,7 @@ def test_train_and_adapt_commands(corpus, tmp_path):
                                  "--video", str(corpus.root.parent / "raw" / "episode_000"), "--task", "stack the cups",
                                  "--view", "cam_high=top", "--view", "cam_left_wrist=wrist", "--steps", "3",
                                  "--chunk-size", "4"])  # fmt: skip
-    assert result.exit_code == 0, result.output and "MSE" in result.output
+    assert result.exit_code == 0, result.output
+    assert "MSE" in result.output
     refused = runner.invoke(app, ["train", "compact", "-c", str(tmp_path / "nothing"), "--run", str(tmp_path / "x")])
     assert refused.exit_code == 2 and "has no" in refused.output

@@ -58,12 +58,18 @@ def incremental_step(previous, incremental_hop):
     return hold_unanswered(previous, apply_hop(previous, incremental_hop), incremental_hop)
 
 
+def backward_or_placeholder(backward_hop, goal):
+    """The backward hop where there is a goal; where there is none, a placeholder 0 that no result reads."""
+    return np.where(goal, backward_hop, 0.0)
+
+
 def fused_step(previous, incremental_hop, forward_hop, backward_hop, goal=True):
     """eq. 8: the mean of the incremental step from Phi*(s_{t-1}) and the anchored perspectives (two without a goal)."""
+    backward_hop = backward_or_placeholder(backward_hop, goal)
     step = apply_hop(previous, incremental_hop)
-    phi_f, phi_b = forward_progress(forward_hop), backward_progress(np.where(goal, backward_hop, 0.0))
+    phi_f, phi_b = forward_progress(forward_hop), backward_progress(backward_hop)
     fused = np.where(goal, (step + phi_f + phi_b) / 3, (step + phi_f) / 2)  # eq. 8
-    return hold_unanswered(previous, fused, incremental_hop, forward_hop, np.where(goal, backward_hop, 0.0))
+    return hold_unanswered(previous, fused, incremental_hop, forward_hop, backward_hop)
 
 
 def normalised_discrepancy(phi_f, phi_b, eps: float = 1e-3):
@@ -81,7 +87,7 @@ def conservative_update(previous, weight, anchored_mean, gain):
 def consistent_step(previous, incremental_hop, forward_hop, backward_hop, alpha: float, eps: float = 1e-3,
                     goal=True):  # fmt: skip
     """(progress, weight) after one conservative update: uncertain steps barely move it; unanswered ones hold it."""
-    backward_hop = np.where(goal, backward_hop, 0.0)
+    backward_hop = backward_or_placeholder(backward_hop, goal)
     phi_f, phi_b = forward_progress(forward_hop), backward_progress(backward_hop)
     weight = np.where(goal, consistency_weight(phi_f, phi_b, alpha, eps), 1.0)
     anchored_mean = np.where(goal, (phi_f + phi_b) / 2, phi_f)
@@ -106,7 +112,7 @@ def held_curve(progress: np.ndarray) -> np.ndarray:
     return out
 
 
-def _chain(step, incremental, forward, backward, *args, goal: bool = True) -> list:
+def _chain(step, incremental, forward, backward, *args, goal: bool) -> list:
     out, previous = [], START_PROGRESS
     for t in range(1, len(forward)):  # Phi*(s_0) = 0: the first step is s_0 -> s_1
         result = step(previous, incremental[t - 1], forward[t], backward[t], *args, goal=goal)

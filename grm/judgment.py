@@ -38,7 +38,7 @@ def last_third_score(progress: np.ndarray) -> float:
     """(3 / T) * sum_{t = ceil(2T/3)}^{T} P_t, t 1-based (eq. 58's SE condition)."""
     p = np.asarray(progress, dtype=float)
     first = -(-2 * len(p) // 3)  # ceil(2T / 3), in integers
-    return 3 * float(p[max(first, 1) - 1 :].sum()) / len(p)
+    return 3 * float(p[first - 1 :].sum()) / len(p)
 
 
 def judge(progress: np.ndarray, thresholds: JudgmentThresholds = JudgmentThresholds()) -> str:

@@ -112,10 +112,10 @@ class GRMReward:
             if goal is not None:
                 samples.append(hop_sample(task, self.views, init, goal, goal, after[k]))
             asked += [(k, 0), (k, 1), *([(k, 2)] if goal is not None else [])]
-        predicted = self.model.predict(samples, self.config.batch_size)
         hops = np.full((len(envs), 3), np.nan)
-        rows, columns = np.array(asked).T
-        hops[rows, columns] = predicted
+        if samples:
+            rows, columns = np.array(asked).T
+            hops[rows, columns] = self.model.predict(samples, self.config.batch_size)
         return hops
 
     def _has_goal(self, envs: Sequence[int]) -> np.ndarray:

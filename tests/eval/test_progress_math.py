@@ -126,6 +126,15 @@ def test_the_se_window_is_the_papers_t_from_2t_over_3_to_t(progress, score, labe
     assert judge(np.array(progress)) == label
 
 
+def test_the_se_window_for_the_shortest_curves_and_its_strict_bar():
+    assert last_third_score(np.array([0.5])) == pytest.approx(1.5)  # T = 1: t = 1..1, times 3
+    assert last_third_score(np.array([0.2, 0.5])) == pytest.approx(0.75)  # T = 2: t = ceil(4/3) = 2, times 3/2
+    assert last_third_score(np.array([0.1, 0.2, 0.5])) == pytest.approx(0.7)  # T = 3: t = 2..3, times 1
+    at_the_bar = np.array([0.0, 0.0, 0.0, 0.25, 0.375, 0.875])  # 3/6 (0.25 + 0.375 + 0.875) = 0.75 exactly
+    assert last_third_score(at_the_bar) == 0.75
+    assert judge(at_the_bar, JudgmentThresholds(last_third=0.75)) == "FE"  # not > 0.75; mean 0.25 < 0.4
+
+
 def test_an_unparsable_curve_or_episode_gets_no_verdict():
     assert judge(np.array([0.0, np.nan, 0.9, 0.95])) == UNDETERMINED  # NaN comparisons would otherwise say FE
     assert judge(np.array([])) == UNDETERMINED
@@ -134,6 +143,8 @@ def test_an_unparsable_curve_or_episode_gets_no_verdict():
     assert judge_episode(curve, unparsable=2, answers=10) == UNDETERMINED  # 20% > 10%
     assert judge_episode(curve, unparsable=2, answers=10, max_unparsable=0.25) == "SE"
     assert judge_episode(curve, unparsable=0, answers=0) == "SE"
+    assert judge_episode(curve, unparsable=1, answers=1) == UNDETERMINED
+    assert judge_episode(curve, 0, 10, JudgmentThresholds(final=0.99)) == "PSE"  # the thresholds reach judge
 
 
 def test_phi_at_s0_is_zero_and_fusion_starts_at_s1():
@@ -161,6 +172,11 @@ def test_consistency_weight_and_update_by_hand_on_inexact_hops():
     # from 0.2 with H = 0.25: Delta Phi = 0.8 * 0.25 = 0.2; 0.2 + 0.727076 / 2 (0.5 - 0.2 + 0.2) = 0.381769
     progress, weight = consistent_step(0.2, 0.25, 0.4, -0.4, alpha=2.0)
     assert progress == pytest.approx(0.381769, abs=1e-6) and weight == pytest.approx(0.727076, abs=1e-6)
+    assert type(progress) is float and type(fused_step(0.2, 0.0, -0.3, 0.4)) is float
+    # eps reaches the weight: eps = 0.5 gives D = 0.2 and w = exp(-0.08) = 0.923116
+    assert consistent_step(0.2, 0.25, 0.4, -0.4, alpha=2.0, eps=0.5)[1] == pytest.approx(0.923116, abs=1e-6)
+    _, weights = consistent_progress(np.array([0.25]), np.array([0.0, 0.4]), np.array([-1.0, -0.4]), 2.0, eps=0.5)
+    np.testing.assert_allclose(weights, [1.0, 0.923116], atol=1e-6)
     # a regressing step: from 0.6 with H = -0.5, Delta Phi = -0.3; anchors 0.3 and 0.3 agree (w = 1)
     progress, weight = consistent_step(0.6, -0.5, 0.3, -0.7, alpha=2.0)
     assert progress == pytest.approx(0.6 + 0.5 * (0.3 - 0.6 - 0.3)) and weight == pytest.approx(1.0)
@@ -177,6 +193,15 @@ def test_unparsable_hops_hold_progress_in_every_curve():
     np.testing.assert_allclose(held_curve(np.array([np.nan, 0.2, np.nan, 0.4])), [0.0, 0.2, 0.2, 0.4])
     progress, weight = consistent_step(0.3, 0.2, np.nan, -0.1, alpha=20)
     assert progress == 0.3 and weight == 0.0
+    for hops in ((np.nan, 0.5, -0.1), (0.2, np.nan, -0.1), (0.2, 0.5, np.nan)):  # any of the three holds the fusion
+        assert fused_step(0.3, *hops) == 0.3
+    # per environment: one unanswered environment holds only itself
+    batched, weights = consistent_step(np.array([0.3, 0.3]), np.array([0.2, np.nan]), np.array([0.5, 0.5]),
+                                       np.array([-0.5, -0.5]), alpha=20)  # fmt: skip
+    np.testing.assert_allclose(batched, [0.3 + 0.5 * (0.5 - 0.3 + 0.14), 0.3])  # Delta Phi = 0.7 * 0.2
+    np.testing.assert_allclose(weights, [1.0, 0.0])
+    assert fused_step(np.array([0.3, 0.3]), np.array([0.2, 0.2]), np.array([0.5, np.nan]),
+                      np.array([-0.5, -0.5])).tolist() == pytest.approx([(0.44 + 0.5 + 0.5) / 3, 0.3])  # fmt: skip
 
 
 def test_without_a_goal_the_two_existing_perspectives_are_fused():
@@ -194,6 +219,9 @@ def test_voc_orders_and_counts_undefined_trajectories():
     assert voc(np.array([0.1, 0.3, 0.3, 0.2]), np.array([0, 10, 20, 30])) == pytest.approx(0.316, abs=1e-3)
     assert voc(np.array([0.5, 0.5, 0.5])) is None and voc(np.array([0.3])) is None
     assert voc(np.array([0.1, np.nan, 0.3])) is None
+    assert voc(np.array([0.2, 0.5])) == pytest.approx(1.0)  # two frames are enough
+    assert voc(np.array([0.1, 0.2, 0.3]), np.array([20, 10, 0])) == pytest.approx(-1.0)  # the times given count
+    assert voc(np.array([0.1, 0.2, 0.3]), np.array([5, 5, 5])) is None  # no time order: undefined
 
 
 def test_evaluation_frames_per_density():

@@ -3,6 +3,7 @@
 import math
 from fractions import Fraction
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -21,6 +22,7 @@ from grm.hops import (
 
 def test_points_per_segment_hand_worked():
     assert points_per_segment(1269, 20, 16) == 3  # floor(floor(63.45) / 16) = floor(3.94) = 3
+    assert type(points_per_segment(1269, 20, 16)) is int  # a count of points, never a float
     assert points_per_segment(1269, 20, 16, rounding="round") == 4  # the authors' round(3.97)
     assert points_per_segment(39, 20, 2) == 0  # too short: no sample points
     with pytest.raises(ValueError, match="rounding must be one of"):
@@ -30,6 +32,7 @@ def test_points_per_segment_hand_worked():
 def test_sampled_states_give_each_segment_an_equal_share():
     frames, segments = sample_state_frames([0, 10, 40], m=2)
     assert frames == [0, 5, 10, 25, 40] and segments == [0, 0, 0, 1, 1]
+    assert all(type(f) is int for f in frames)  # frame numbers index videos
     # Phi = i / M: each keyframe lands on a multiple of 1/N
     assert [frames.index(k) / (len(frames) - 1) for k in (0, 10, 40)] == [0.0, 0.5, 1.0]
 
@@ -39,11 +42,15 @@ def test_hop_labels_hand_worked():
     assert hop_label(2, 6, 10) == 0.5  # (0.6 - 0.2) / (1 - 0.2)
     assert hop_label(8, 2, 10) == -0.75  # (0.2 - 0.8) / 0.8
     assert hop_label(5, 0, 10) == -1.0
-    assert hop_label(4, 4, 10) == 0.0
-    with pytest.raises(ValueError, match="undefined"):
+    assert hop_label(4, 4, 10) == 0.0 and type(hop_label(2, 6, 10)) is float
+    on_arrays = hop_label(np.array([0, 2, 8]), np.array([10, 6, 2]), 10)
+    assert isinstance(on_arrays, np.ndarray) and on_arrays.tolist() == [1.0, 0.5, -0.75]
+    with pytest.raises(ValueError, match="^H is undefined from the goal going forward and from the start going back$"):
         hop_label(10, 10, 10)
-    with pytest.raises(ValueError, match="undefined"):
+    with pytest.raises(ValueError, match="^H is undefined from the goal"):
         hop_label(0, -1, 10)
+    with pytest.raises(ValueError, match="^H is undefined from the goal"):
+        hop_fraction(10, 10, 10)
     assert [hop_percent(h) for h in (0.125, -0.125, 0.004, -0.995, 1.0)] == [13, -13, 0, -100, 100]
 
 
@@ -91,6 +98,7 @@ def test_exact_half_percents_by_hand():
     assert state_hop_percent(1, 2, 9) == 13  # 1/8 = 12.5%
     assert state_hop_percent(3, 1, 3) == -67  # -2/3 = -66.67%: not a half, plain rounding
     assert hop_fraction(8, 2, 10) == Fraction(-3, 4) and hop_fraction(2, 6, 10) == Fraction(1, 2)
+    assert hop_fraction(0, 0, 10) == 0 and state_hop_percent(0, 0, 10) == 0  # staying at s_0 is a forward 0
 
 
 def exact_half_cases(max_states: int):
@@ -123,3 +131,4 @@ def test_progress_gain_is_eq_4_on_both_signs():
     assert progress_gain(0.6, -0.5) == pytest.approx(-0.3)  # 0.6 * -0.5
     assert progress_gain(0.6, 0.0) == 0.0
     assert apply_hop(0.6, -0.5) == pytest.approx(0.3) and apply_hop(0.2, 0.25) == pytest.approx(0.4)  # eq. 5
+    assert type(progress_gain(0.2, 0.25)) is float and type(apply_hop(0.2, 0.25)) is float

@@ -91,7 +91,7 @@ def main() -> None:
                   f"{many_hops / seconds:,.0f} hops/s; samples built in {samples / seconds:.1%} of it")  # fmt: skip
 
     table = Table("environments", "ms per step", "ms per env-step", "hops/s", "one call per env: time",
-                  "one call per hop: time", title="GRMReward.step: 3 hops per environment, eq. 11 and 13")  # fmt: skip
+                  "one call per hop: time", title="GRMReward.step: 3 hops per environment, eq. 11 and 14")  # fmt: skip
     for n in (int(x) for x in args.envs.split(",")):
         observations = [[{v: episode.pictures[v][k] for v in VIEWS} for _ in range(n)] for k in range(args.frames)]
         repeats = max(3, 60 // n)

@@ -9,7 +9,7 @@ ones `GRMReward` hands out (grm/shaping.py):
 - sparse: r_gold only (the true objective);
 - naive: Phi(s') - Phi(s) (appendix proof 2: the agent parks at the peak);
 - naive + gold: r_gold + Phi(s') - Phi(s);
-- shaped (eq. 13): r_gold + gamma Phi(s') - Phi(s), whose optimal policy is sparse's.
+- shaped (eq. 14): r_gold + gamma Phi(s') - Phi(s), whose optimal policy is sparse's.
 
 Each is solved exactly (value iteration: does its optimal policy agree with
 sparse's?) and learned by tabular Q-learning over several seeds (where does the

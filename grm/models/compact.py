@@ -40,7 +40,7 @@ class CompactConfig:
 
 
 def hop_mse(predicted: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
-    return F.mse_loss(predicted, target)  # eq. 14: the GRM's hop regression loss
+    return F.mse_loss(predicted, target)  # eq. 12: the GRM's hop regression loss
 
 
 def task_word_ids(text: str, buckets: int) -> list[int]:

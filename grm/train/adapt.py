@@ -1,8 +1,8 @@
-"""`grm adapt`: one-shot adaptation of a trained GRM to one demonstration (eq. 14).
+"""`grm adapt`: one-shot adaptation of a trained GRM to one demonstration (eq. 12).
 
 The demonstration's states are sampled as in the labelling stage (eq. 1), all
 its defined (BEFORE, AFTER) pairs labelled with eq. 2, and the model fine-tuned
-on them: with the hop MSE of eq. 14 for the compact model, with its answer loss
+on them: with the hop MSE of eq. 12 for the compact model, with its answer loss
 (cross-entropy on `<score>...`) for the VLM, whose hop comes out of generation.
 """
 
@@ -152,7 +152,7 @@ def adapt(parent: Path, out: Path, episode: dict[str, Any], keyframes: list[int]
     order = np.random.default_rng(args.seed)
     for step in range(1, args.steps + 1):
         batch = [samples[i] for i in order.choice(len(samples), min(args.batch_size, len(samples)), replace=False)]
-        loss = model.loss(model.collate(batch))  # eq. 14 for the compact model
+        loss = model.loss(model.collate(batch))  # eq. 12 for the compact model
         loss.backward()
         optimizer.step()
         optimizer.zero_grad()

@@ -119,7 +119,7 @@ def adapt(
     chunk_size: Annotated[int, typer.Option(min=1, help="C of eq. 1 for the demonstration's states.")] = 20,
     seed: SeedOpt = 0,
 ) -> None:
-    """One-shot adaptation: fine-tune a trained GRM on the pairs of one demonstration (eq. 14)."""
+    """One-shot adaptation: fine-tune a trained GRM on the pairs of one demonstration (eq. 12)."""
     from grm.train.adapt import AdaptArgs, corpus_demonstration, folder_demonstration
     from grm.train.adapt import adapt as run_adapt
 

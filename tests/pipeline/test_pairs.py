@@ -45,7 +45,7 @@ def test_hop_histogram_and_gaps_are_uniform_when_candidates_allow(tmp_path):
     for b in range(25):
         gaps = Counter(p["gap_bin"] for p in hops if p["hop_bin"] == b)
         assert max(gaps.values()) - min(gaps.values()) <= 1  # equal shares over the gap bins this hop allows
-    for p in hops:  # labels are eq. 2 on the sampled states, and eq. 3-4 lands on AFTER
+    for p in hops:  # labels are eq. 2 on the sampled states, and eq. 4-5 lands on AFTER
         assert p["hop"] == hop_label(p["before_state"], p["after_state"], 200)
         assert apply_hop(p["before_phi"], p["hop"]) == pytest.approx(p["after_phi"])
         assert abs(p["hop_percent"] - 100 * p["hop"]) <= 0.5

@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 DEMO_CORPUS ?= corpora/demo
 DEMO_RUN ?= runs/demo-compact
 
-.PHONY: demo test bench clean
+.PHONY: demo test bench mutate clean
 
 $(BIN)/.installed: pyproject.toml
 	@test -x $(BIN)/python || { py=$$(scripts/find-python.sh) && "$$py" -m venv $(VENV); }
@@ -36,6 +36,11 @@ demo: $(BIN)/.installed
 test: $(BIN)/.installed
 	$(BIN)/ruff check .
 	$(BIN)/pytest
+
+# Mutation testing of the paper's math (slow, not part of `make test`): config in setup.cfg, survivors in docs/mutation.md
+mutate: $(BIN)/.installed
+	env -u PYTHONPATH $(BIN)/mutmut run
+	env -u PYTHONPATH $(BIN)/mutmut results
 
 bench: $(BIN)/.installed
 	$(BIN)/python -m bench.ingest

@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 DEMO_CORPUS ?= corpora/demo
 DEMO_RUN ?= runs/demo-compact
 
-.PHONY: demo test bench clean browser screenshots
+.PHONY: demo test bench mutate clean browser screenshots
 
 $(BIN)/.installed: pyproject.toml
 	@test -x $(BIN)/python || { py=$$(scripts/find-python.sh) && "$$py" -m venv $(VENV); }
@@ -44,6 +44,11 @@ browser:
 # The screenshots in docs/annotation.md, taken by the browser test.
 screenshots: $(BIN)/.installed browser
 	GRM_SCREENSHOTS=docs/images $(BIN)/pytest -q tests/annotate/test_web_browser.py
+
+# Mutation testing of the paper's math (slow, not part of `make test`): config in setup.cfg, survivors in docs/mutation.md
+mutate: $(BIN)/.installed
+	env -u PYTHONPATH $(BIN)/mutmut run
+	env -u PYTHONPATH $(BIN)/mutmut results
 
 bench: $(BIN)/.installed
 	$(BIN)/python -m bench.ingest

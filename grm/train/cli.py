@@ -77,7 +77,7 @@ def adapt(
     task: Annotated[str | None, typer.Option(help="Task text of a --video demonstration.")] = None,
     view: Annotated[list[str] | None, typer.Option(help="CAMERA=VIEW for a --video folder (repeatable).")] = None,
 ) -> None:
-    """One-shot adaptation: fine-tune a trained GRM on the pairs of one demonstration (eq. 14)."""
+    """One-shot adaptation: fine-tune a trained GRM on the pairs of one demonstration (eq. 12)."""
     from grm.train.adapt import adapt as run_adapt
     from grm.train.adapt import corpus_demonstration, folder_demonstration
 

@@ -66,7 +66,7 @@ def _parameter(f: dataclasses.Field, hints: dict[str, Any], defaults: dict[str, 
     if default is dataclasses.MISSING:
         default = inspect.Parameter.empty  # a required option
     if cli["cli_type"] is not None:  # the option's own form: comma-joined for a tuple, else unset (the field's default)
-        default = ",".join(f.default) if cli["cli_type"] is str and isinstance(f.default, tuple) else None
+        default = ",".join(map(str, f.default)) if cli["cli_type"] is str and isinstance(f.default, tuple) else None
     info = typer.Option(*declared, help=cli["help"], min=cli["min"], max=cli["max"],
                         show_default=True if cli["show"] is None else cli["show"])  # fmt: skip
     kind = cli["cli_type"] or hints[f.name]
@@ -77,6 +77,8 @@ def build_config(config: type, values: dict[str, Any]) -> Any:
     """The config from option values (each parsed as its field says); a bad value is a ValueError naming it."""
     kwargs = {}
     for f in cli_fields(config):
+        if f.name not in values:
+            continue
         value, parse = values[f.name], f.metadata["cli"]["parse"]
         if parse is not None:
             value = f.default if value is None else parse(value)
@@ -84,24 +86,43 @@ def build_config(config: type, values: dict[str, Any]) -> Any:
     return config(**kwargs)
 
 
-def options(**configs: type | tuple[type, dict[str, Any]]) -> Callable[[Callable], Callable]:
+@dataclasses.dataclass(frozen=True)
+class Some:
+    """A config's options as one command takes them: only some fields, and this command's own defaults.
+
+    The fields left out keep the dataclass's defaults (the command may `replace` them).
+    """
+
+    config: type
+    only: tuple[str, ...] | None = None
+    defaults: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+    def fields(self) -> list[dataclasses.Field]:
+        fields = cli_fields(self.config)
+        if self.only is None:
+            return fields
+        if unknown := sorted(set(self.only) - {f.name for f in fields}):
+            raise TypeError(f"{self.config.__name__} has no options {unknown}")
+        return [f for f in fields if f.name in self.only]
+
+
+def options(**configs: type | Some) -> Callable[[Callable], Callable]:
     """Decorate a command: each `name=ConfigClass` replaces the parameter `name` by the config's options.
 
-    The command is called with `name` set to the config built from them.
-    `name=(ConfigClass, {field: default})` gives this command its own defaults
-    for some fields. Option names must be unique across the configs and the
-    command's own parameters.
+    The command is called with `name` set to the config built from them;
+    `name=Some(ConfigClass, only=..., defaults=...)` takes some of its options,
+    with this command's defaults. Option names must be unique across the
+    configs and the command's own parameters.
     """
-    overrides = {name: c[1] if isinstance(c, tuple) else {} for name, c in configs.items()}
-    configs = {name: c[0] if isinstance(c, tuple) else c for name, c in configs.items()}
+    specs = {name: c if isinstance(c, Some) else Some(c) for name, c in configs.items()}
 
     def decorate(command: Callable) -> Callable:
         signature = inspect.signature(command, eval_str=True)
-        own = [p for p in signature.parameters.values() if p.name not in configs]
+        own = [p for p in signature.parameters.values() if p.name not in specs]
         generated = []
-        for name, config in configs.items():
-            hints = typing.get_type_hints(config, include_extras=False)
-            generated += [_parameter(f, hints, overrides[name]) for f in cli_fields(config)]
+        for spec in specs.values():
+            hints = typing.get_type_hints(spec.config, include_extras=False)
+            generated += [_parameter(f, hints, spec.defaults) for f in spec.fields()]
         names = [p.name for p in own + generated]
         if len(set(names)) != len(names):
             raise TypeError(f"{command.__name__}: option names repeat across its configs: {sorted(names)}")
@@ -110,8 +131,8 @@ def options(**configs: type | tuple[type, dict[str, Any]]) -> Callable[[Callable
         def run(**values: Any) -> Any:
             with exit_on(ValueError):
                 built = {
-                    name: build_config(config, {f.name: values.pop(f.name) for f in cli_fields(config)})
-                    for name, config in configs.items()
+                    name: build_config(spec.config, {f.name: values.pop(f.name) for f in spec.fields()})
+                    for name, spec in specs.items()
                 }
             return command(**values, **built)
 

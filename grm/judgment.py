@@ -20,6 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from grm.cli_options import option
+
 JUDGMENTS = ("SE", "PSE", "FE")  # successful, partially successful, failed episode
 UNDETERMINED = "undetermined"  # too many unparsable answers (or a NaN curve): no verdict
 LABELS = (*JUDGMENTS, UNDETERMINED)
@@ -29,9 +31,9 @@ DEFAULT_MAX_UNPARSABLE = 0.1  # an episode with a larger share of unparsable ans
 
 @dataclass(frozen=True)
 class JudgmentThresholds:
-    final: float = 0.8  # P_final above this...
-    last_third: float = 0.6  # ...and the last-third score above this: SE
-    partial: float = 0.4  # xi: else a mean over all steps at least this: PSE
+    final: float = option(0.8, help="SE needs the final progress above this...")
+    last_third: float = option(0.6, help="...and the last-third score of eq. 58 above this.")
+    partial: float = option(0.4, help="Otherwise PSE when the mean over all steps is at least this (xi).")
 
 
 def last_third_score(progress: np.ndarray) -> float:

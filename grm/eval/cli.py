@@ -2,37 +2,29 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 from rich.table import Table
 
-from grm.cli_options import CorpusOpt
+from grm.cli_options import CorpusOpt, Some, options
 from grm.console import console, exit_on
+from grm.eval.config import EvalConfig
+from grm.eval.semantic_trap import TrapConfig
+from grm.judgment import JudgmentThresholds
 
 eval_app = typer.Typer(help="Evaluate a trained GRM on held-out episodes (VOC, completion judgment, reports).")
 RunOpt = Annotated[Path, typer.Option(help="Trained run directory (or a folder a GRM was saved to).")]
-SplitOpt = Annotated[str, typer.Option(help="Which episodes: train, val or test.")]
-StrideOpt = Annotated[int, typer.Option(min=1, help="Dense sampling: every N-th frame (and the last).")]
-AlphaOpt = Annotated[float, typer.Option(help="Consistency sensitivity alpha of eq. 10 (the paper: 20 on LIBERO).")]
-EpsOpt = Annotated[float, typer.Option(help="Epsilon of eq. 9.")]
-NoGoalOpt = Annotated[bool, typer.Option(help="Hide the goal image (models trained with context dropout).")]
-ShuffledOpt = Annotated[bool, typer.Option(help="Show frames in a random order (the GVL variant of VOC).")]
-MaxEpisodesOpt = Annotated[int | None, typer.Option(min=1, help="Evaluate at most this many episodes.")]
-DensitiesOpt = Annotated[str, typer.Option(help="Comma-separated: sparse (keyframes), medium (states), dense.")]
-BatchOpt = Annotated[int | None, typer.Option(min=1, help="Hops per model call (default: the model's own).")]
-SeedOpt = Annotated[int, typer.Option(help="Seeds the random baseline and the shuffled order.")]
 JsonOpt = Annotated[Path | None, typer.Option(help="Also write the full results as JSON here.")]
+SEEN = ("split", "stride", "alpha", "no_goal", "max_episodes", "batch_size", "max_unparsable")  # every command's
 
 
-def _evaluate(corpus: Path, run: Path, **options: Any) -> dict[str, Any]:
+def _evaluate(corpus: Path, run: Path, config: EvalConfig) -> dict[str, Any]:
     from grm.corpus import Corpus
-    from grm.eval.evaluate import EvalConfig, evaluate, load_model_for_eval
+    from grm.eval.evaluate import evaluate, load_model_for_eval
 
-    if "densities" in options:
-        options["densities"] = tuple(d.strip() for d in options["densities"].split(",") if d.strip())
-    config = EvalConfig(**options)
     model, image_size = load_model_for_eval(run)
     return evaluate(Corpus(corpus), model, image_size, config)
 
@@ -84,53 +76,36 @@ def _judgment_console_table(results: dict[str, Any]) -> Table:
 
 
 @eval_app.command()
-def voc(
-    corpus: CorpusOpt, run: RunOpt, split: SplitOpt = "test", stride: StrideOpt = 10, alpha: AlphaOpt = 20.0,
-    eps: EpsOpt = 1e-3, no_goal: NoGoalOpt = False, shuffled: ShuffledOpt = False,
-    densities: DensitiesOpt = "sparse,medium,dense", max_episodes: MaxEpisodesOpt = None, batch_size: BatchOpt = None,
-    seed: SeedOpt = 0, json_out: JsonOpt = None,
-) -> None:  # fmt: skip
+@options(config=Some(EvalConfig, only=(*SEEN, "eps", "shuffled", "densities", "seed")))
+def voc(corpus: CorpusOpt, run: RunOpt, config: EvalConfig, json_out: JsonOpt = None) -> None:
     """VOC of every perspective (and the baselines) on the split's successful episodes, per density."""
     with exit_on(*_errors()):
-        results = _evaluate(corpus, run, split=split, stride=stride, alpha=alpha, eps=eps, no_goal=no_goal,
-                            shuffled=shuffled, densities=densities, max_episodes=max_episodes, batch_size=batch_size,
-                            seed=seed, robustness_strides=())  # fmt: skip
+        results = _evaluate(corpus, run, replace(config, robustness_strides=()))
     console.print(_voc_console_table(results))
     _write_json(results, json_out)
 
 
 @eval_app.command()
+@options(config=Some(EvalConfig, only=SEEN), thresholds=JudgmentThresholds)
 def judge(
-    corpus: CorpusOpt, run: RunOpt, split: SplitOpt = "test", stride: StrideOpt = 10, alpha: AlphaOpt = 20.0,
-    no_goal: NoGoalOpt = False, max_episodes: MaxEpisodesOpt = None, batch_size: BatchOpt = None,
-    final: Annotated[float, typer.Option(help="SE needs the final progress above this...")] = 0.8,
-    last_third: Annotated[float, typer.Option(help="...and the mean over the last third above this.")] = 0.6,
-    partial: Annotated[float, typer.Option(help="Otherwise PSE when the mean over all steps is at least this.")] = 0.4,
-    json_out: JsonOpt = None,
-) -> None:  # fmt: skip
+    corpus: CorpusOpt, run: RunOpt, config: EvalConfig, thresholds: JudgmentThresholds, json_out: JsonOpt = None
+) -> None:
     """SE / PSE / FE from the dense fused + consistency progress, against each episode's outcome label."""
-    from grm.judgment import JudgmentThresholds
-
     with exit_on(*_errors()):
-        thresholds = JudgmentThresholds(final=final, last_third=last_third, partial=partial)
-        results = _evaluate(corpus, run, split=split, stride=stride, alpha=alpha, no_goal=no_goal,
-                            max_episodes=max_episodes, batch_size=batch_size, thresholds=thresholds,
-                            densities="dense", robustness_strides=())  # fmt: skip
+        config = replace(config, thresholds=thresholds, densities=("dense",), robustness_strides=())
+        results = _evaluate(corpus, run, config)
     console.print(_judgment_console_table(results))
     _write_json(results, json_out)
 
 
 @eval_app.command()
+@options(config=EvalConfig)
 def report(
     corpus: CorpusOpt, run: RunOpt,
     out: Annotated[Path, typer.Option(help="Report directory (replaced as a whole).")],
-    split: SplitOpt = "test", stride: StrideOpt = 10, alpha: AlphaOpt = 20.0, eps: EpsOpt = 1e-3,
-    no_goal: NoGoalOpt = False, shuffled: ShuffledOpt = False, max_episodes: MaxEpisodesOpt = None,
-    strides: Annotated[str, typer.Option(help="Comma-separated strides for the interval-robustness check.")] = (
-        "10,25,50,100"),
+    config: EvalConfig,
     plots: Annotated[int, typer.Option(min=0, help="Episodes that get a Hop/Progress PNG.")] = 6,
     recordings: Annotated[int | None, typer.Option(min=0, help="Episodes recorded for Rerun (default all).")] = None,
-    batch_size: BatchOpt = None, seed: SeedOpt = 0,
 ) -> None:  # fmt: skip
     """Everything: metrics.json, report.md (VOC and judgment tables), PNG plots, a Rerun recording per episode."""
     from grm.corpus import Corpus
@@ -140,11 +115,8 @@ def report(
 
     with exit_on(*_errors()):
         earlier_files(out, REPORT_KIND)  # refuses a folder it may not replace before the evaluation, not after
-        require_split(Corpus(corpus), split)
-        robustness = tuple(int(s) for s in strides.split(",") if s.strip())
-        results = _evaluate(corpus, run, split=split, stride=stride, alpha=alpha, eps=eps, no_goal=no_goal,
-                            shuffled=shuffled, max_episodes=max_episodes, robustness_strides=robustness,
-                            batch_size=batch_size, seed=seed)  # fmt: skip
+        require_split(Corpus(corpus), config.split)
+        results = _evaluate(corpus, run, config)
         write_report(results, out, plots=plots, recordings=recordings)
     console.print(_voc_console_table(results))
     console.print(_judgment_console_table(results))
@@ -152,19 +124,18 @@ def report(
 
 
 @eval_app.command()
+@options(config=TrapConfig)
 def trap(
     out: Annotated[Path, typer.Option(help="Directory for trap.json, trap.md and trap.png.")],
-    gamma: Annotated[float, typer.Option(help="Discount of the RL problem (and of the shaping term).")] = 0.9,
-    seeds: Annotated[int, typer.Option(min=1, help="Independent Q-learning runs per reward.")] = 16,
-    episodes: Annotated[int, typer.Option(min=1, help="Q-learning episodes per run.")] = 400,
-    seed: SeedOpt = 0,
+    config: TrapConfig,
+    seed: Annotated[int, typer.Option(help="Seeds the Q-learning runs.")] = 0,
 ) -> None:
     """The semantic trap, measured: naive progress increments vs the policy-invariant shaped reward (eq. 14)."""
-    from grm.eval.semantic_trap import TrapConfig, run_semantic_trap
+    from grm.eval.semantic_trap import run_semantic_trap
     from grm.eval.trap_report import write_trap_report
 
     with exit_on(ValueError):
-        results = run_semantic_trap(TrapConfig(gamma=gamma, seeds=seeds, episodes=episodes), seed)
+        results = run_semantic_trap(config, seed)
         write_trap_report(results, out)
     for kind, entry in results["rewards"].items():
         learned, optimal = entry["learned"], entry["optimal"]["reaches_goal"]

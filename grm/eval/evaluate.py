@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections import defaultdict
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -14,7 +14,8 @@ from grm.console import progress_bar
 from grm.contracts import EPISODES, KEYFRAMES, STATES
 from grm.corpus import Corpus
 from grm.eval.baselines import BASELINES, distance_to_goal, random_progress
-from grm.eval.frame_choice import DENSITIES, evaluation_frames
+from grm.eval.config import EvalConfig
+from grm.eval.frame_choice import evaluation_frames
 from grm.eval.metrics import voc
 from grm.eval.perspectives import (
     PERSPECTIVES,
@@ -24,13 +25,10 @@ from grm.eval.perspectives import (
     predict_hops,
     progress_curves,
 )
-from grm.fusion import PAPER_LIBERO_ALPHA
 from grm.judgment import (
-    DEFAULT_MAX_UNPARSABLE,
     LABELS,
     OUTCOME_OF,
     UNDETERMINED,
-    JudgmentThresholds,
     judge_episode,
     too_unparsable,
 )
@@ -38,24 +36,6 @@ from grm.models.hop_model import HopModel
 
 JUDGED_PERSPECTIVE = "fused+consistency"
 ROBUSTNESS_METHODS = ("fused", JUDGED_PERSPECTIVE)  # the plain mean has no lag; the checked update has
-
-
-@dataclass(frozen=True)
-class EvalConfig:
-    split: str = "test"
-    max_episodes: int | None = None
-    densities: tuple[str, ...] = DENSITIES
-    stride: int = 10  # dense: every stride-th frame
-    robustness_strides: tuple[int, ...] = (10, 25, 50, 100)  # empty: skip the interval-robustness check
-    alpha: float = PAPER_LIBERO_ALPHA  # consistency sensitivity
-    eps: float = 1e-3
-    no_goal: bool = False
-    shuffled: bool = False  # the GVL variant: frames shown in a random order
-    voc_outcomes: tuple[str, ...] = ("success", "unknown")  # VOC is measured on episodes that reach the goal
-    thresholds: JudgmentThresholds = field(default_factory=JudgmentThresholds)
-    max_unparsable: float = DEFAULT_MAX_UNPARSABLE  # a larger share of unparsable answers: VOC undefined, undetermined
-    seed: int = 0
-    batch_size: int | None = None  # hops per model call; None: the model's own default
 
 
 @dataclass

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from grm.cli_options import option
 from grm.shaping import DEFAULT_DELTA, gold_reward, grm_reward, naive_reward
 
 ACTIONS = (-1, 0, 1)  # left, stay, right
@@ -35,11 +36,11 @@ class TrapConfig:
     trap: int = 4  # where the potential peaks
     trap_progress: float = 0.9  # Phi at the peak (below 1 - delta: no gold there)
     dip_progress: float = 0.1  # Phi just past the peak
-    gamma: float = 0.9
+    gamma: float = option(0.9, help="Discount of the RL problem (and of the shaping term).")
     delta: float = DEFAULT_DELTA
-    episodes: int = 400  # Q-learning episodes per seed
+    episodes: int = option(400, min=1, help="Q-learning episodes per run.")
     horizon: int = 50  # steps before an episode is cut off (not a terminal state)
-    seeds: int = 16
+    seeds: int = option(16, min=1, help="Independent Q-learning runs per reward.")
     epsilon: float = 0.2  # exploration
     learning_rate: float = 0.5
     eval_every: int = 10

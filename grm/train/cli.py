@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from grm.cli_options import CorpusLocationOpt, options
+from grm.cli_options import CorpusLocationOpt, Some, options
 from grm.console import console, exit_on
 from grm.models.configs import CompactConfig
 from grm.train.args import AdaptArgs, TrainArgs, VlmTrainOptions
@@ -53,7 +53,7 @@ def compact(
 
 
 @train_app.command()
-@options(model_options=VlmTrainOptions, args=(TrainArgs, VLM_DEFAULTS))
+@options(model_options=VlmTrainOptions, args=Some(TrainArgs, defaults=VLM_DEFAULTS))
 def vlm(
     corpus: CorpusLocationOpt, run: RunOpt, model_options: VlmTrainOptions, args: TrainArgs, resume: ResumeOpt = False
 ) -> None:

@@ -6,6 +6,7 @@ from grm.video.decode import (
     VideoSegment,
     count_decodable_frames,
     iter_segment_frames,
+    iter_wanted_frames,
     probe_video,
 )
 from grm.video.images import ImageRows, is_image_rows
@@ -23,6 +24,7 @@ __all__ = [
     "count_decodable_frames",
     "is_image_rows",
     "iter_segment_frames",
+    "iter_wanted_frames",
     "probe_video",
     "view_source",
 ]

@@ -9,7 +9,14 @@ import av
 import numpy as np
 from av.video.reformatter import Interpolation
 
-from grm.video.decode import VideoDecodeError, VideoProbe, VideoSegment, iter_segment_frames, probe_video
+from grm.video.decode import (
+    VideoDecodeError,
+    VideoProbe,
+    VideoSegment,
+    iter_segment_frames,
+    iter_wanted_frames,
+    probe_video,
+)
 from grm.video.images import ImageRows, is_image_rows, iter_image_frames, probe_image_rows
 
 Source = VideoSegment | ImageRows
@@ -26,11 +33,14 @@ def view_source(video: Mapping[str, Any], fps: float) -> Source:
 def iter_frames(source: Source, wanted: np.ndarray | None = None) -> Iterator[tuple[int, av.VideoFrame]]:
     """At least the sorted `wanted` frames (default: all) of a view, in order.
 
-    A video is walked front to back; of image rows only the wanted pictures are decoded.
+    A video is walked front to back, decoding only the wanted frames and those they depend on
+    (bit-identical to a full decode: grm/video/decode.py); of image rows only the wanted pictures are decoded.
     """
     if isinstance(source, ImageRows):
         return iter_image_frames(source, wanted)
-    return iter_segment_frames(source)
+    if wanted is None:
+        return iter_segment_frames(source)
+    return iter_wanted_frames(source, wanted)
 
 
 def count_decodable(source: Source) -> int:
@@ -45,8 +55,9 @@ class FrameReadError(RuntimeError):
 class FrameReader:
     """Reads frames of one episode (a row of `episodes.parquet`, as a dict).
 
-    Each view's video is decoded once, front to back, up to the last requested
-    frame; a view stored as image rows decodes the requested pictures only. Only the
+    Each view's video is read once, front to back, up to the last requested frame,
+    decoding only the requested frames and the frames they reference (the same
+    pixels as a full decode); a view stored as image rows decodes the requested pictures only. Only the
     requested frames are converted to RGB and resized, the same way for both.
     """
 

@@ -17,6 +17,11 @@ class FrameStore:
         self._where = {r["episode_id"]: (r["shard"], r["row_group"]) for r in index if r["shard"] is not None}
         self._files: dict[str, pq.ParquetFile] = {}
 
+    @property
+    def episodes(self) -> list[str]:
+        """The episodes with stored frames (not those `grm frames` skipped)."""
+        return sorted(self._where)
+
     def _shard(self, shard: str) -> pq.ParquetFile:
         if shard not in self._files:
             self._files[shard] = self.corpus.parquet_file(shard)

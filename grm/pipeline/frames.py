@@ -3,6 +3,11 @@
 Each episode's frames form one row group of one shard; `frame_index.parquet`
 says which, so a loader fetches an episode (every frame of its pairs) with a
 single row-group read (grm/frame_store/reader.py).
+
+Decoding here is the check for bitstream damage (ingest reads packets only, by
+default): an episode whose video fails to decode is `skipped` in frame_index with
+the reason and the frame, and quarantined in `episodes.parquet` (docs/corpus.md,
+"Quarantine after ingest").
 """
 
 from __future__ import annotations
@@ -19,12 +24,14 @@ from grm.cli_options import option
 from grm.contracts import EPISODES, FRAME_INDEX, FRAMES, PAIRS
 from grm.corpus import Corpus
 from grm.executor import Executor
+from grm.fingerprint import fingerprint_json
 from grm.frame_store import check_size, encode_jpeg, target_size
 from grm.pipeline.stage import Stage, StageTask
 from grm.video import FrameReader, FrameReadError
 from grm.video.decode import VideoDecodeError
 
 FRAMES_PER_SHARD = 20_000  # per view, planned
+QUARANTINED_BY = "frames: "  # how the error of an episode this stage quarantined begins in episodes.parquet
 
 
 def episode_frames(episode: dict[str, Any], frames: list[int], size: str, quality: int) -> dict[str, list]:
@@ -103,9 +110,14 @@ class FramesStage(Stage):
     row_groups_by = {"frames": "episode_id"}
     libraries = ("pyarrow", "av", "opencv-python-headless")
 
+    updates_upstream = True  # publish() may quarantine episodes in ingest's table
+
     def plan(self) -> list[FramesTask]:
         episodes = self.corpus.read(EPISODES)
-        rows = {e["episode_id"]: e for e in episodes.filter(pc.equal(episodes.column("status"), "ok")).to_pylist()}
+        usable = pc.or_kleene(
+            pc.equal(episodes.column("status"), "ok"), pc.starts_with(episodes.column("error"), QUARANTINED_BY)
+        )  # an episode an earlier run of this stage quarantined keeps its task and its skipped row
+        rows = {e["episode_id"]: e for e in episodes.filter(usable).to_pylist()}
         work = [(rows[eid], frames) for eid, frames in referenced_frames(self.corpus).items()]
         return [FramesTask(f"shard-{i:05d}", batch, self.config) for i, batch in enumerate(_batches(work))]
 
@@ -117,6 +129,10 @@ class FramesStage(Stage):
         """
         index = []
         for episode, frames in task.work:
+            if episode["status"] != "ok":  # quarantined by an earlier run of this stage: its video fails to decode
+                error = episode["error"].removeprefix(QUARANTINED_BY)
+                index.append({"episode_id": episode["episode_id"], "status": "skipped", "error": error, "frames": 0})
+                continue
             try:
                 columns = episode_frames(episode, frames, task.config.size, task.config.quality)
             except (FrameReadError, VideoDecodeError, ValueError) as exc:
@@ -139,7 +155,38 @@ class FramesStage(Stage):
                 ok = row["status"] == "ok" and row["frames"] > 0
                 index.append(row | {"shard": shard if ok else None, "row_group": next(stored) if ok else None})
         table = pa.Table.from_pylist(index, schema=FRAME_INDEX.schema)
+        quarantine(self.corpus, {row["episode_id"]: row["error"] for row in index if row["status"] == "skipped"})
         return outputs | {FRAME_INDEX.filename: self.corpus.write(FRAME_INDEX, table)}
+
+
+def quarantine(corpus: Corpus, failed: dict[str, str]) -> None:
+    """Mark episodes whose frames could not be read as quarantined in `episodes.parquet` (under the corpus lock).
+
+    Only the status and error of those rows change, so the outputs of keyframes, sample and pairs stay what they
+    are for every other episode: ingest's record gets the new file's sha256, and the stages that recorded the old
+    one are re-based on it (docs/corpus.md, "Quarantine after ingest").
+    """
+    episodes = corpus.read(EPISODES)
+    rows = episodes.to_pylist()
+    changed = False
+    for row in rows:
+        if row["episode_id"] in failed and row["status"] == "ok":
+            row.update(status="quarantined", error=QUARANTINED_BY + failed[row["episode_id"]])
+            changed = True
+    if not changed:
+        return
+    stages = corpus.manifest.stages
+    ingest = stages["ingest"]
+    before = fingerprint_json(ingest.outputs)
+    sha = corpus.write(EPISODES, pa.Table.from_pylist(rows, schema=episodes.schema))
+    ingest.outputs = ingest.outputs | {EPISODES.filename: sha}
+    ingest.sizes = ingest.sizes | {EPISODES.filename: corpus.size(EPISODES.filename)}
+    corpus.manifest.record("ingest", ingest)
+    after = fingerprint_json(ingest.outputs)
+    for name, record in list(corpus.manifest.stages.items()):
+        if record.inputs.get("ingest") == before:
+            record.inputs = record.inputs | {"ingest": after}
+            corpus.manifest.record(name, record)
 
 
 def build_frames(corpus: Corpus, config: FramesConfig | None = None, executor: Executor | None = None) -> bool:

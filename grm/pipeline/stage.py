@@ -51,6 +51,7 @@ class Stage(ABC):
     collect: ClassVar[tuple[str, ...] | None] = None  # the outputs publish() reads back (None: all)
     row_groups_by: ClassVar[dict[str, str]] = {}  # output -> column whose runs of equal values are row groups
     libraries: ClassVar[tuple[str, ...]] = ("pyarrow",)  # whose versions make a run current
+    updates_upstream: ClassVar[bool] = False  # publish() may re-record upstream outputs (frames' quarantine)
 
     def __init__(self, corpus: Corpus, config: Any = None):
         self.corpus, self.config = corpus, config
@@ -88,6 +89,10 @@ class Stage(ABC):
             work_dir = run.work_dir(self.corpus)
             parts = self.execute(tasks, work_dir, executor)
             outputs = self.publish(tasks, parts, work_dir)
+            if self.updates_upstream:  # record the upstream fingerprints as they are now
+                run = StageRun.plan(
+                    self.corpus, self.name, self.params(), *self.libraries, extra_inputs=self.extra_inputs()
+                )
             self.keep_task_stats(tasks, work_dir)
             run.record(self.corpus, outputs)
             return True

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import pyarrow as pa
 import pyarrow.compute as pc
 import torch
 from torch.utils.data import DataLoader, IterableDataset, get_worker_info
@@ -75,7 +76,7 @@ class PairStream(IterableDataset):
         self.seed, self.shuffle_buffer, self.epochs, self.skip = seed, shuffle_buffer, epochs, skip
         self.process = process  # (index, count) of the training processes: each reads its own shards
 
-    def _rows(self, corpus: Corpus, worker: int, workers: int) -> Iterator[dict]:
+    def _rows(self, corpus: Corpus, worker: int, workers: int, stored: pa.Array | None = None) -> Iterator[dict]:
         shards = corpus.shard_paths(PAIRS)
         epoch = 0
         while self.epochs is None or epoch < self.epochs:
@@ -86,6 +87,9 @@ class PairStream(IterableDataset):
             for index in list(order)[worker::workers]:
                 table = corpus.read_parquet(shards[index], PAIR_COLUMNS)
                 table = table.filter(pc.equal(table.column("split"), self.split))
+                if stored is not None:  # pairs of an episode `grm frames` quarantined have no pictures
+                    table = table.filter(pc.and_(pc.is_in(table.column("episode_id"), stored),
+                                                 pc.is_in(table.column("reference_episode_id"), stored)))  # fmt: skip
                 seen += len(table)
                 for row in table.to_pylist():
                     if not self.shuffle_buffer:
@@ -104,9 +108,10 @@ class PairStream(IterableDataset):
         info = get_worker_info()
         worker, workers = (info.id, info.num_workers) if info else (0, 1)
         corpus = open_corpus(self.root)  # in each worker: fsspec clients do not survive a fork
-        images = PairImages(FrameStore(corpus))
+        store = FrameStore(corpus)
+        images = PairImages(store)
         rank, ranks = self.process
-        rows = self._rows(corpus, rank * workers + worker, ranks * workers)
+        rows = self._rows(corpus, rank * workers + worker, ranks * workers, pa.array(store.episodes, pa.string()))
         for _ in range(self.skip(worker, workers)):  # resuming: rows are cheap, pictures are not
             next(rows, None)
         for row in rows:

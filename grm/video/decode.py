@@ -333,3 +333,43 @@ def iter_wanted_frames(segment: VideoSegment, wanted: Sequence[int]) -> Iterator
     for index, frame in iter_segment_frames(segment):
         if index > progress[0] and index in want:
             yield index, frame
+
+
+def count_packets(segment: VideoSegment) -> int:
+    """Count the segment's frames by reading every packet, decoding none (`grm ingest --verify packets`).
+
+    Catches what a damaged container shows without decoding: a file that cannot be opened, a packet that
+    cannot be read in full (truncated), packets without timestamps, and fewer packets than its header declares.
+    Damage inside a packet's bitstream shows only when it is decoded (`grm frames` quarantines such episodes).
+    """
+    container, stream = _open(segment)
+    with container:
+        declared, sized, shown = stream.frames, 0, 0
+        tb = stream.time_base
+        bounded = segment.from_timestamp is not None
+        if bounded:
+            half = 0.5 / segment.fps
+            start, end = segment.from_timestamp - half, segment.to_timestamp - half
+        try:
+            for packet in container.demux(stream):
+                if not packet.size:
+                    continue
+                if packet.is_corrupt:
+                    raise VideoDecodeError(f"{segment.path}: packet {sized} cannot be read in full (truncated file?)")
+                if packet.pts is None:
+                    raise VideoDecodeError(f"{segment.path}: packet {sized} has no timestamp; cannot place its frame")
+                sized += 1
+                if packet.is_discard:
+                    continue
+                if not bounded:
+                    shown += 1
+                    continue
+                if start <= float(packet.pts * tb) < end:
+                    shown += 1
+                if packet.dts is not None and float(packet.dts * tb) >= segment.to_timestamp:
+                    break
+        except av.error.FFmpegError as exc:
+            raise VideoDecodeError(f"{segment.path}: reading packets failed after packet {sized} ({exc})") from exc
+    if not bounded and declared and declared not in (sized, shown):
+        raise VideoDecodeError(f"{segment.path}: its header declares {declared} frames but it holds {sized} packets")
+    return shown

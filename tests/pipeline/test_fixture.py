@@ -70,7 +70,7 @@ def test_corrupted_copy_quarantines_exactly_that_episode(tmp_path):
     root = copy_tree(FIXTURE, tmp_path / "fixture")
     corrupt_middle(root / "episode_002" / "cam_left_wrist.mp4")
     corpus = tmp_path / "corpus"
-    result, rows = ingest_fixture(corpus, "--root", f"robo-dopamine-example={root}")
+    result, rows = ingest_fixture(corpus, "--root", f"robo-dopamine-example={root}", "--verify", "full")
     assert result.exit_code == 0, result.output  # one usable episode is enough
     assert rows["episode_001"]["status"] == "ok"
     bad = rows["episode_002"]
@@ -78,5 +78,22 @@ def test_corrupted_copy_quarantines_exactly_that_episode(tmp_path):
     assert bad["error"].startswith("view left_wrist (cam_left_wrist): ")
     assert "cam_left_wrist.mp4: decoding failed after frame" in bad["error"]
     assert "Quarantined" in result.output and "episode_002" in result.output
-    strict, _ = ingest_fixture(corpus, "--root", f"robo-dopamine-example={root}", "--strict")
+    strict, _ = ingest_fixture(corpus, "--root", f"robo-dopamine-example={root}", "--verify", "full", "--strict")
     assert strict.exit_code == 1 and "up to date" in strict.output
+
+
+def test_corrupted_copy_passes_the_packet_check_and_frames_quarantines_it(tmp_path):
+    """The default check reads packets only; `grm frames` decodes, finds the damage and quarantines the episode."""
+    root = copy_tree(FIXTURE, tmp_path / "fixture")
+    corrupt_middle(root / "episode_002" / "cam_left_wrist.mp4")
+    corpus = tmp_path / "corpus"
+    result, rows = ingest_fixture(corpus, "--root", f"robo-dopamine-example={root}")
+    assert result.exit_code == 0 and rows["episode_002"]["status"] == "ok", result.output
+    for stage in (["keyframes"], ["sample"], ["pairs", "--pairs-per-episode", "20"], ["frames", "--size", "32"]):
+        done = CliRunner().invoke(app, [*stage, "--corpus", str(corpus)])
+        assert done.exit_code == 0, done.output
+    rows = {r["source_key"]: r for r in Corpus(corpus).read(EPISODES).to_pylist()}
+    assert rows["episode_001"]["status"] == "ok"
+    assert rows["episode_002"]["status"] == "quarantined"
+    assert rows["episode_002"]["error"].startswith("frames: robo-dopamine-example:episode_002 view left_wrist: ")
+    assert "cam_left_wrist.mp4: decoding failed after frame" in rows["episode_002"]["error"]

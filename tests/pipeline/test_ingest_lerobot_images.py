@@ -138,7 +138,7 @@ def test_corrupt_picture_quarantines_only_its_episode(images, tmp_path):
     root = shutil.copytree(images, tmp_path / "ds")
     _corrupt_picture(root, 40, "observation.images.wrist")  # episode 1, frame 10
     corpus = Corpus(tmp_path / "corpus")
-    [result] = ingest(corpus, [spec(root)], IngestOptions())
+    [result] = ingest(corpus, [spec(root)], IngestOptions(verify="full"))  # the default leaves decoding to frames
     assert (result.ok, result.quarantined) == (2, 1)
     bad = rows(corpus)["episode_000001"]
     assert bad["error"].startswith("view wrist (observation.images.wrist): ")

@@ -40,8 +40,9 @@ class IngestRunOptions:
 
     verify: str = option(
         IngestOptions.verify,
-        help="'full' decodes every frame (finds corrupt and short videos); "
-        "'header' trusts container headers and metadata (fast, for huge sources you trust).",
+        help="'packets' reads every packet without decoding (finds truncated and short videos; `grm frames` "
+        "quarantines an episode whose video then fails to decode); 'full' decodes every frame here as well; "
+        "'header' trusts container headers and metadata (fastest, for huge sources you trust).",
     )
     val_frac: float | None = option(
         None, show=f"{SplitFractions.val}, or the catalog's", help="Share of episodes in the val split."

@@ -29,7 +29,7 @@ READERS = {"lerobot": lerobot_candidates, "raw_video": raw_video_candidates}
 
 @dataclass(frozen=True)
 class IngestOptions:
-    verify: str = "full"
+    verify: str = "packets"  # bitstream damage is caught by `grm frames`, which decodes anyway
     splits: SplitFractions = field(default_factory=SplitFractions)
     batch_size: int = 16  # episodes per resumable task
 

@@ -9,9 +9,11 @@ import pyarrow as pa
 from grm.contracts import EPISODE_RECORDS
 from grm.pipeline.ingest.candidate import CameraVideo, EpisodeCandidate
 from grm.pipeline.ingest.source import SourceSpec
-from grm.video import VideoDecodeError, count_decodable, probe_video
+from grm.video import VideoDecodeError, VideoSegment, count_decodable, probe_video
+from grm.video.decode import count_packets
 
-VERIFY_MODES = ("full", "header")  # decode every frame | trust container headers and metadata
+# decode every frame | read every packet, decode none | trust container headers and metadata
+VERIFY_MODES = ("full", "packets", "header")
 
 
 class EpisodeProblem(Exception):
@@ -22,6 +24,8 @@ def _frame_count(camera: CameraVideo, mode: str) -> int:
     segment = camera.segment
     if mode == "full":
         return count_decodable(segment)
+    if mode == "packets" and isinstance(segment, VideoSegment):
+        return count_packets(segment)
     if segment.from_timestamp is not None:
         return round((segment.to_timestamp - segment.from_timestamp) * segment.fps)
     return probe_video(segment.path).frames

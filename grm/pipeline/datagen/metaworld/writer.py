@@ -14,7 +14,7 @@ from grm.contracts import EPISODE_SIDECAR, SIDECAR_PATH
 from grm.pipeline.datagen.metaworld.config import CAMERA_VIEWS, MetaworldConfig
 from grm.pipeline.datagen.metaworld.staging import load_staged
 from grm.pipeline.datagen.metaworld.tasks import TASKS
-from grm.pipeline.lerobot_import import quiet_lerobot_import
+from grm.pipeline.lerobot_import import quiet_lerobot_import, quiet_libav
 
 GENERATION_RECORD = "meta/grm_datagen.json"  # the generation parameters: a later run compares against them
 STATE_DIM, ACTION_DIM = 39, 4  # Metaworld's observation and action
@@ -39,14 +39,12 @@ def _features(config: MetaworldConfig) -> dict[str, dict]:
 def write_dataset(root: Path, config: MetaworldConfig, staged: list[Path], record: dict[str, Any], advance) -> None:
     """Write the staged episodes, in order, as a LeRobot dataset at `root` (which must not exist yet)."""
     os.environ.setdefault("SVT_LOG", "1")  # the AV1 encoder prints its whole config per video otherwise
-    import av
     import datasets
 
     quiet_lerobot_import()
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     datasets.disable_progress_bars()  # lerobot maps over every episode; one bar per episode is noise here
-    av.logging.set_level(av.logging.ERROR)  # lerobot hands FFmpeg's log to stderr: keep only errors
     fps = round(load_staged(staged[0])[0]["fps"])
     dataset = LeRobotDataset.create(
         repo_id="grm/metaworld", fps=fps, features=_features(config), root=root, use_videos=True, robot_type="sawyer"
@@ -62,7 +60,8 @@ def write_dataset(root: Path, config: MetaworldConfig, staged: list[Path], recor
             frame["next.success"] = np.array([arrays["success"][t]])
             frame["task"] = task.text
             dataset.add_frame(frame)
-        dataset.save_episode(parallel_encoding=False)  # tiny videos: worker processes cost more than they save
+        with quiet_libav():  # lerobot's writer would print a libav info line per camera
+            dataset.save_episode(parallel_encoding=False)  # tiny videos: worker processes cost more than they save
         sidecar.append(
             {
                 "episode_index": episode_index,
@@ -77,7 +76,8 @@ def write_dataset(root: Path, config: MetaworldConfig, staged: list[Path], recor
             }
         )
         advance(1)
-    dataset.finalize()
+    with quiet_libav():
+        dataset.finalize()
     table = EPISODE_SIDECAR.conform(
         pa.Table.from_pylist(sidecar, schema=EPISODE_SIDECAR.schema), str(root / SIDECAR_PATH)
     )

@@ -21,6 +21,12 @@ class TrainArgs:
     log_every: int = 10
     seed: int = option(0, help="Data order, initialisation and dropout.")
     workers: int = option(2, min=0, help="DataLoader processes decoding JPEG (0 = in the training process).")
+    threads: int = option(
+        0,
+        min=0,
+        help="Torch threads of the training process; 0 = the cores it may use (its affinity) less one per "
+        "--workers, at least 1. Each loader worker uses one thread.",
+    )
     mixed_precision: str = "no"  # no | bf16
 
     def identity(self) -> dict[str, Any]:
@@ -28,7 +34,7 @@ class TrainArgs:
         return {
             k: v
             for k, v in asdict(self).items()
-            if k not in ("max_steps", "eval_every", "checkpoint_every", "log_every")
+            if k not in ("max_steps", "eval_every", "checkpoint_every", "log_every", "threads")
         }
 
 

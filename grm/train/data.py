@@ -27,6 +27,7 @@ from grm.frame_store import FrameStore, decode_jpeg
 from grm.frame_store.pair_images import PairImages
 from grm.models.samples import PairSample
 from grm.stages import upstream_fingerprints
+from grm.train.threads import one_thread_worker
 from grm.vocabulary import ROLES
 
 PAIR_COLUMNS = [
@@ -144,4 +145,5 @@ def make_loader(
     return DataLoader(
         stream, batch_size=batch_size, collate_fn=collate, num_workers=workers,
         persistent_workers=workers > 0 and train, generator=torch.Generator().manual_seed(seed),
+        worker_init_fn=one_thread_worker,
     )  # fmt: skip

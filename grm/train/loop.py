@@ -31,6 +31,7 @@ from grm.train.run_dir import (
     prune_checkpoints,
     truncate_metrics,
 )  # fmt: skip
+from grm.train.threads import training_threads
 
 
 def start_run(run: Path, identity: dict[str, Any], resume: bool, args: TrainArgs) -> tuple[Path, Accelerator]:
@@ -69,6 +70,7 @@ def train(
     accelerator: Accelerator,  # from start_run
 ) -> dict[str, float]:
     set_seed(args.seed)
+    torch.set_num_threads(training_threads(args.threads, args.workers))  # grm/train/threads.py
     optimizer = torch.optim.AdamW(param_groups, weight_decay=args.weight_decay)
     scheduler = get_cosine_schedule_with_warmup(
         optimizer, math.ceil(args.warmup_ratio * args.max_steps), args.max_steps

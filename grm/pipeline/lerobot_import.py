@@ -13,7 +13,6 @@ def quiet_lerobot_import() -> None:
     logging.getLogger("lerobot.utils.import_utils").setLevel(logging.ERROR)
 
 
-
 @contextmanager
 def quiet_libav() -> Iterator[None]:
     """FFmpeg's log through PyAV, errors only, for as long as the block runs (lerobot's video writes in it).

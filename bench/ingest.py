@@ -63,7 +63,7 @@ def main() -> None:
 
     def ingest_fixture() -> list[dict]:
         with tempfile.TemporaryDirectory() as tmp:
-            ingest(Corpus(tmp), catalog.sources, IngestOptions())
+            ingest(Corpus(tmp), catalog.sources, IngestOptions(verify="full"))
             return Corpus(tmp).read(EPISODES).to_pylist()
 
     ingest_seconds, rows = best_time(ingest_fixture, args.repeats)

@@ -37,6 +37,7 @@ from grm.train.run_dir import (
     record_result,
     truncate_metrics,
 )  # fmt: skip
+from grm.train.threads import training_threads
 
 
 def start_run(run: Path, identity: dict[str, Any], resume: bool, args: TrainArgs) -> tuple[Path, Accelerator]:
@@ -84,6 +85,7 @@ def train(
     if accelerator.is_main_process and args.eval_every:
         print_warning(empty_val_warning(open_corpus(root)))
     set_seed(args.seed)
+    torch.set_num_threads(training_threads(args.threads, args.workers))  # grm/train/threads.py
     optimizer = torch.optim.AdamW(param_groups, weight_decay=args.weight_decay)
     scheduler = get_cosine_schedule_with_warmup(
         optimizer, math.ceil(args.warmup_ratio * args.max_steps), args.max_steps

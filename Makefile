@@ -12,7 +12,7 @@ DEMO_RUN ?= runs/demo-compact
 $(BIN)/.installed: pyproject.toml
 	@test -x $(BIN)/python || { py=$$(scripts/find-python.sh) && "$$py" -m venv $(VENV); }
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[dev,sim,ray,annotate-web]"
+	$(BIN)/python -m pip install --quiet -e ".[dev,sim,ray,annotate-web,serve]"
 	@touch $@
 
 # The main job: every stage, on the embedded default, ending with the evaluation report on held-out episodes.

@@ -7,6 +7,7 @@ import typer
 import grm.annotate.cli
 import grm.eval.cli
 import grm.pipeline.cli
+import grm.serve.cli
 import grm.train.cli
 from grm import __version__
 
@@ -20,6 +21,7 @@ grm.pipeline.cli.register(app)
 grm.annotate.cli.register(app)
 grm.train.cli.register(app)
 grm.eval.cli.register(app)
+grm.serve.cli.register(app)
 
 
 def _version(value: bool) -> None:

@@ -7,7 +7,7 @@ import zipfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-AREAS = ("pipeline", "annotate", "train", "eval", "models", "reward")
+AREAS = ("pipeline", "annotate", "train", "eval", "models", "reward", "serve")
 # area -> the other areas it may import (every area may import the core: grm/*.py, contracts, video, frame_store)
 ALLOWED = {
     "core": set(),
@@ -17,6 +17,7 @@ ALLOWED = {
     "annotate": {"pipeline"},
     "train": {"models"},
     "eval": {"models", "reward"},
+    "serve": {"models", "reward", "eval"},
 }
 
 

@@ -97,15 +97,17 @@ class Hops:
 
 def predict_hops(model: HopModel, episodes: list[EpisodeFrames], batch_size: int | None = None) -> list[Hops]:
     """All hops of every episode (3T - 1, or 2T - 1 without a goal) through one batched prediction."""
-    samples, spans = [], []
+    samples = [s for ep in episodes for s in perspective_samples(ep)]
+    return split_hops(episodes, model.predict(samples, batch_size=batch_size))
+
+
+def split_hops(episodes: list[EpisodeFrames], predicted: np.ndarray) -> list[Hops]:
+    """Each episode's Hops from the predictions of its `perspective_samples`, the episodes' samples in order."""
+    out, start = [], 0
     for ep in episodes:
-        made = perspective_samples(ep)
-        spans.append((len(samples), len(ep.frames), ep.goal is not None))
-        samples.extend(made)
-    predicted = model.predict(samples, batch_size=batch_size)
-    out = []
-    for start, t, goal in spans:
+        t, goal = len(ep.frames), ep.goal is not None
         chunk = predicted[start : start + (3 if goal else 2) * t - 1]
+        start += len(chunk)
         backward = chunk[2 * t - 1 :] if goal else np.full(t, np.nan)
         out.append(Hops(chunk[: t - 1], chunk[t - 1 : 2 * t - 1], backward, goal))
     return out

@@ -29,7 +29,7 @@ import numpy as np
 
 from grm.fusion import PAPER_LIBERO_ALPHA, START_PROGRESS, answered, consistent_step, fused_step
 from grm.models.hop_model import HopModel
-from grm.models.samples import Pictures, hop_sample
+from grm.models.samples import PairSample, Pictures, hop_sample
 from grm.shaping import DEFAULT_DELTA, gold_reward, grm_reward, naive_reward
 
 REWARD_MODES = ("replace", "augment")  # the wrapper's reward: the GRM's alone, or added to the environment's
@@ -68,6 +68,32 @@ def _per_env(value: Any, single: type | tuple[type, ...], n: int) -> list:
     return [value] * n if isinstance(value, single) else list(value)
 
 
+def fit_pictures(observation: Pictures, views: Sequence[str], image_size: int | None, what: str) -> Pictures:
+    """`observation` checked (the `views` expected, if any; HxWx3 uint8) and resized to the model's square size."""
+    if views and sorted(observation) != sorted(views):
+        raise ValueError(f"{what}: views {sorted(observation)}, expected {sorted(views)} as at reset")
+    out = {}
+    for view, picture in observation.items():
+        picture = np.asarray(picture)
+        if picture.ndim != 3 or picture.shape[2] != 3 or picture.dtype != np.uint8:
+            raise ValueError(f"{what}: view {view!r} must be an HxWx3 uint8 picture, got {picture.dtype} "
+                             f"{picture.shape}")  # fmt: skip
+        if image_size and picture.shape[:2] != (image_size, image_size):
+            picture = cv2.resize(picture, (image_size, image_size), interpolation=cv2.INTER_AREA)
+        out[view] = picture
+    return out
+
+
+@dataclass
+class PlannedStep:
+    """A step whose hops are still to be predicted: `samples`, and where each answer lands in the (n, 3) hops."""
+
+    envs: np.ndarray
+    after: list[Pictures]
+    samples: list[PairSample]
+    asked: list[tuple[int, int]]
+
+
 class GRMReward:
     """Dense reward for `n` environments at once from a HopModel (compact or VLM)."""
 
@@ -86,24 +112,11 @@ class GRMReward:
         return len(self.tasks)
 
     def _pictures(self, observation: Pictures, what: str) -> Pictures:
-        if self.views and sorted(observation) != sorted(self.views):
-            raise ValueError(f"{what}: views {sorted(observation)}, expected {sorted(self.views)} as at reset")
-        out = {}
-        for view, picture in observation.items():
-            picture = np.asarray(picture)
-            if picture.ndim != 3 or picture.shape[2] != 3 or picture.dtype != np.uint8:
-                raise ValueError(f"{what}: view {view!r} must be an HxWx3 uint8 picture, got {picture.dtype} "
-                                 f"{picture.shape}")  # fmt: skip
-            if self.image_size and picture.shape[:2] != (self.image_size, self.image_size):
-                picture = cv2.resize(picture, (self.image_size, self.image_size), interpolation=cv2.INTER_AREA)
-            out[view] = picture
-        return out
+        return fit_pictures(observation, self.views, self.image_size, what)
 
-    def _hops(self, envs: Sequence[int], after: list[Pictures], before: list[Pictures]) -> np.ndarray:
-        """(len(envs), 3) hops: before -> after, init -> after, goal -> after (NaN, never asked, without a goal).
-
-        One batched prediction for every environment; NaN where the model gave no usable answer.
-        """
+    def _hop_samples(self, envs: Sequence[int], after: list[Pictures], before: list[Pictures]):
+        """Samples for before -> after, init -> after and goal -> after (never asked without a goal), and their
+        (row, column) in the step's (len(envs), 3) hops."""
         samples, asked = [], []
         for k, i in enumerate(envs):
             init, goal, task = self.init[i], self.goal[i], self.tasks[i]
@@ -112,11 +125,7 @@ class GRMReward:
             if goal is not None:
                 samples.append(hop_sample(task, self.views, init, goal, goal, after[k]))
             asked += [(k, 0), (k, 1), *([(k, 2)] if goal is not None else [])]
-        hops = np.full((len(envs), 3), np.nan)
-        if samples:
-            rows, columns = np.array(asked).T
-            hops[rows, columns] = self.model.predict(samples, self.config.batch_size)
-        return hops
+        return samples, asked
 
     def _has_goal(self, envs: Sequence[int]) -> np.ndarray:
         return np.array([self.goal[i] is not None for i in envs], dtype=bool)
@@ -159,20 +168,40 @@ class GRMReward:
         return np.full(len(envs), START_PROGRESS)
 
     def step(self, observations: Sequence[Pictures], envs: Sequence[int] | None = None) -> RewardStep:
-        """Reward for moving to `observations` (s') in each environment (`envs`: a subset, in that order)."""
+        """Reward for moving to `observations` (s') in each environment (`envs`: a subset, in that order).
+
+        One batched prediction for every environment; a hop is NaN where the model gave no usable answer.
+        """
+        planned = self.plan_step(observations, envs)
+        predicted = self.model.predict(planned.samples, self.config.batch_size) if planned.samples else np.zeros(0)
+        return self.finish_step(planned, predicted)
+
+    def plan_step(self, observations: Sequence[Pictures], envs: Sequence[int] | None = None) -> PlannedStep:
+        """The checked observations and the hops `step` asks for; nothing changes until `finish_step`."""
         envs = np.arange(self.num_envs) if envs is None else np.asarray(envs, dtype=int)
         if not self.num_envs:
             raise RuntimeError("GRMReward.step before reset")
         if len(observations) != len(envs):
             raise ValueError(f"step: {len(observations)} observations for {len(envs)} environments")
+        if any(not 0 <= i < self.num_envs for i in envs):
+            raise ValueError(f"step: envs {envs.tolist()} must name some of the {self.num_envs} environments")
         after = [self._pictures(o, f"step of environment {i}") for i, o in zip(envs, observations, strict=True)]
-        hops = self._hops(envs, after, before=[self.last[i] for i in envs])
+        samples, asked = self._hop_samples(envs, after, before=[self.last[i] for i in envs])
+        return PlannedStep(envs, after, samples, asked)
+
+    def finish_step(self, planned: PlannedStep, predicted: np.ndarray) -> RewardStep:
+        """Phi, weights and rewards from the predicted hops of `planned.samples` (in their order)."""
+        envs = planned.envs
+        hops = np.full((len(envs), 3), np.nan)
+        if planned.asked:
+            rows, columns = np.array(planned.asked).T
+            hops[rows, columns] = predicted
         previous = self.progress[envs]
         progress, weight = self._update(previous, hops, self._has_goal(envs))
         c = self.config
         reward = naive_reward(previous, progress) if c.naive else grm_reward(previous, progress, c.gamma, c.delta)
         self.progress[envs] = progress
-        for i, a in zip(envs, after, strict=True):
+        for i, a in zip(envs, planned.after, strict=True):
             self.last[i] = a
         return RewardStep(envs, reward, progress, previous, gold_reward(progress, c.delta), weight, hops)
 

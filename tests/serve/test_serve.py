@@ -15,7 +15,8 @@ from tests.serve.conftest import SIZE, VIEWS, pictures
 
 def episode(rng, frames=5):
     stacks = {v: rng.integers(0, 255, (frames, SIZE, SIZE, 3), dtype=np.uint8) for v in VIEWS}
-    return stacks, {"task": "open the drawer", "frames": {v: [encoded({v: f})[v] for f in s] for v, s in stacks.items()}}
+    frames = {v: [encoded({v: f})[v] for f in s] for v, s in stacks.items()}
+    return stacks, {"task": "open the drawer", "frames": frames}
 
 
 def in_process_curves(model, stacks, task="open the drawer"):

@@ -179,7 +179,7 @@ def main() -> None:
     proc = psutil.Process()
     batching, batching_app, batching_url = start(model, max_batch=256, max_wait_ms=5)
     single, single_app, single_url = start(model, max_batch=1, max_wait_ms=0)
-    table = Table("server", "n", , "hops/s", "p50 ms", "p99 ms", "mean batch", "CPU %", "5xx", "lost/wrong",
+    table = Table("server", "n", "hops/s", "p50 ms", "p99 ms", "mean batch", "CPU %", "5xx", "lost/wrong",
                   title="grm serve on loopback (CPU, compact model)")  # fmt: skip
     for n in (int(c) for c in args.clients.split(",")):
         data = streams(n, args.steps, args.size)

@@ -84,6 +84,22 @@ def upstream_fingerprints(corpus: Corpus, stage: str) -> dict[str, str]:
     return out
 
 
+def stale_reason(corpus: Corpus, stage: str) -> str | None:
+    """Why a stage's recorded outputs are not current (None: they are), with the command that fixes it."""
+    record = corpus.manifest.stages.get(stage)
+    if record is None:
+        return f"not in the manifest: re-run `grm {stage}`"
+    if damaged := damaged_outputs(corpus, record):
+        return f"damaged ({damaged[0]}): re-run `grm {stage}`"
+    try:
+        current = upstream_fingerprints(corpus, stage)
+    except StaleInputError as exc:
+        return str(exc).removeprefix(f"{corpus.root}: ")
+    if _stage_inputs(record) != current:
+        return f"stale (its inputs changed since it ran): re-run `grm {stage}`"
+    return None
+
+
 def _stage_inputs(record) -> dict[str, str]:
     """The part of a record's inputs that are upstream stage outputs."""
     return {k: v for k, v in record.inputs.items() if k in STAGE_DEPENDENCIES}

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -15,7 +16,7 @@ from rich.table import Table
 from grm.annotate.web.config import ServeConfig
 from grm.annotations import AnnotationError, AnnotationStore
 from grm.cli_options import CorpusOpt, options
-from grm.console import console, exit_on
+from grm.console import console, exit_on, print_error
 from grm.contracts import ContractError
 from grm.corpus import Corpus
 from grm.stages import StaleInputError
@@ -217,6 +218,10 @@ def review(
     from grm.annotate.signals import episode_signals, signal_columns
     from grm.annotate.workflow import review_queue, usable_episodes
 
+    if spawn and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        print_error("--spawn needs a display (no DISPLAY or WAYLAND_DISPLAY here): use --serve and open the "
+                    "printed address in a browser, or `grm annotate serve`")  # fmt: skip
+        raise typer.Exit(2)
     with opened(corpus) as (target, store):
         if next_:
             queue = review_queue(target, store)

@@ -11,10 +11,12 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 from rich import box
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from grm.contracts import FRAME_INDEX, FRAMES, KEYFRAMES, PAIR_EPISODES, PAIRS, STATES, TableContract
 from grm.corpus import Corpus
+from grm.stages import stale_reason
 from grm.vocabulary import OUTCOMES, SPLITS
 
 
@@ -123,13 +125,16 @@ def stage_summary(corpus: Corpus) -> list[dict[str, Any]]:
         size = sum(p.stat().st_size for p in corpus.shard_paths(FRAMES)) / 2**20
         lines.append({"stage": "frames", "result": f"{int(f['frames'].sum()):,} frames per view, {size:.1f} MiB",
                       "left out": int((f["status"] != "ok").sum())})  # fmt: skip
+    for line in lines:
+        line["state"] = stale_reason(corpus, line["stage"]) or "current"
     return lines
 
 
 def print_stages(lines: list[dict[str, Any]], console: Console) -> None:
     if not lines:
         return
-    table = Table("stage", "result", "episodes left out", title="Labelling stages", box=box.SIMPLE_HEAD)
+    table = Table("stage", "result", "episodes left out", "state", title="Labelling stages", box=box.SIMPLE_HEAD)
     for line in lines:
-        table.add_row(line["stage"], line["result"], str(line["left out"]))
+        state = line["state"] if line["state"] == "current" else f"[yellow]{escape(line['state'])}[/]"
+        table.add_row(line["stage"], line["result"], str(line["left out"]), state)
     console.print(table)

@@ -56,6 +56,9 @@ bench: $(BIN)/.installed
 	$(BIN)/python -m bench.pairs
 	$(BIN)/python -m bench.train
 	$(BIN)/python -m bench.reward
+	$(BIN)/python -m bench.decode
+	$(BIN)/python -m bench.train_busy
+	$(BIN)/python -m bench.serve
 	$(BIN)/python -m bench.scale
 
 clean:

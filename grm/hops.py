@@ -58,9 +58,10 @@ def hop_fraction(p: int, q: int, m_states: int) -> Fraction:
     return Fraction(q - p, m_states - p if q >= p else p)
 
 
-def percent_of(hop: Fraction) -> int:
-    """100 * hop rounded to an integer, exact halves away from zero (in rationals, never in floats)."""
-    scaled = abs(hop) * 100
+def percent_of(hop: Fraction, scale: int = 100) -> int:
+    """scale * hop rounded to an integer (100: percent, 1000: tenths of a percent), exact halves away from zero
+    (in rationals, never in floats)."""
+    scaled = abs(hop) * scale
     magnitude = int(scaled + Fraction(1, 2))  # floor(|x| + 1/2): halves go up in magnitude
     return magnitude if hop >= 0 else -magnitude
 
@@ -79,6 +80,11 @@ def hop_percent(hop: float) -> int:
     denominator up to MAX_STATES is the label itself. Rounded as `percent_of`.
     """
     return percent_of(Fraction(hop).limit_denominator(MAX_STATES))
+
+
+def hop_tenths(hop: float) -> int:
+    """The hop label in tenths of a percent (the authors' one-decimal answers), recovered exactly as `hop_percent`."""
+    return percent_of(Fraction(hop).limit_denominator(MAX_STATES), 1000)
 
 
 def progress_gain(progress, hop):

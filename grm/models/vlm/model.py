@@ -14,9 +14,9 @@ from transformers import Qwen2_5_VLForConditionalGeneration, Qwen2_5_VLProcessor
 from grm.atomic import give_default_mode
 from grm.models.hop_model import HopModel, write_model_kind
 from grm.models.samples import PairSample
+from grm.models.vlm.formats import prompt_format
 from grm.models.vlm.grammar import ScoreGrammar, ScoreTokens
-from grm.models.vlm.prompt import answer_text, hop_messages
-from grm.score_text import ScoreFormatError, parse_score
+from grm.score_text import ScoreFormatError
 
 VLM_FILE = "grm_vlm.json"
 LORA_TARGETS = r".*language_model\.layers\.\d+\.(self_attn\.(q|k|v|o)_proj|mlp\.(gate|up|down)_proj)"
@@ -24,9 +24,13 @@ LORA_TARGETS = r".*language_model\.layers\.\d+\.(self_attn\.(q|k|v|o)_proj|mlp\.
 
 @dataclass(frozen=True)
 class VlmOptions:
-    # one token per character of the longest answer, <score>-100%</score>, and the end token: the grammar
-    # then always finishes, however the tokenizer splits the answer
-    max_new_tokens: int = len("<score>-100%</score>") + 1
+    """What a model folder records (grm_vlm.json) beside the weights, so that loading asks as training did."""
+
+    prompt_format: str = "grm"  # grm | authors | authors-eval (formats.py)
+    camera_slots: str = "auto"  # the authors' formats: which view fills each slot (grm/camera_slots.py)
+    # one token per character of the longest answer and the end token: the grammar then always finishes,
+    # however the tokenizer splits the answer (None: from the format's answers)
+    max_new_tokens: int | None = None
 
 
 @dataclass
@@ -48,14 +52,21 @@ class VlmGRM(HopModel):
                  options: VlmOptions | None = None):  # fmt: skip
         self.model, self.processor, self.options = model, processor, options or VlmOptions()
         self.tokenizer = processor.tokenizer
-        self.score_tokens = ScoreTokens(self.tokenizer)  # refuses, at load, a tokenizer that cannot spell every answer
+        self.format = prompt_format(self.options.prompt_format, self.options.camera_slots)
+        if self.format.pixel_bounds is not None:  # the bounds the format was trained with, as their trainer sets them
+            images = processor.image_processor
+            images.min_pixels, images.max_pixels = self.format.pixel_bounds
+            images.size = {"shortest_edge": images.min_pixels, "longest_edge": images.max_pixels}
+        # refuses, at load, a tokenizer that cannot spell every answer
+        self.score_tokens = ScoreTokens(self.tokenizer, self.format.answers)
+        self.max_new_tokens = self.options.max_new_tokens or max(map(len, self.format.answers)) + 1
         self.answer_start = self.tokenizer("<|im_start|>assistant\n", add_special_tokens=False)["input_ids"]
 
     def _prompts(self, samples: list[PairSample]) -> tuple[list[str], list[np.ndarray]]:
         texts, pictures = [], []
         for s in samples:
-            messages, images = hop_messages(s)
-            texts.append(self.tokenizer.apply_chat_template(messages, tokenize=False, add_generation_prompt=True))
+            text, images = self.format.prompt(s, self.tokenizer)
+            texts.append(text)
             pictures.extend(images)
         return texts, pictures
 
@@ -66,7 +77,7 @@ class VlmGRM(HopModel):
     def collate(self, samples: list[PairSample]) -> VlmBatch:
         """Prompt + answer; labels cover only the answer (and its end token)."""
         texts, pictures = self._prompts(samples)
-        texts = [t + answer_text(s.hop) + self.tokenizer.eos_token for t, s in zip(texts, samples, strict=True)]
+        texts = [t + self.format.answer(s.hop, self.tokenizer) for t, s in zip(texts, samples, strict=True)]
         self.tokenizer.padding_side = "right"
         inputs = dict(self.processor(text=texts, images=pictures, return_tensors="pt", padding=True))
         labels = inputs["input_ids"].clone()
@@ -97,7 +108,7 @@ class VlmGRM(HopModel):
         self.model.eval()
         with torch.no_grad():
             out = self.model.generate(
-                **batch.inputs, max_new_tokens=self.options.max_new_tokens, do_sample=False,
+                **batch.inputs, max_new_tokens=self.max_new_tokens, do_sample=False,
                 logits_processor=[ScoreGrammar(self.tokenizer, prompt_length, self.score_tokens)],
                 eos_token_id=self.tokenizer.eos_token_id, pad_token_id=self.tokenizer.pad_token_id,
             )  # fmt: skip
@@ -108,7 +119,7 @@ class VlmGRM(HopModel):
         hops = []
         for text in self.answers(batch):
             try:
-                hops.append(parse_score(text) / 100)
+                hops.append(self.format.hop(text))
             except ScoreFormatError:
                 hops.append(float("nan"))  # an error value, never a silent 0
         return np.array(hops)
@@ -135,10 +146,13 @@ class VlmGRM(HopModel):
         (path / VLM_FILE).write_text(json.dumps(asdict(self.options), indent=2) + "\n")
 
     @classmethod
-    def from_pretrained(cls, path: str | Path, dtype: Any = None) -> VlmGRM:
-        """A local folder or a hub id of any Qwen2.5-VL-architecture checkpoint (Qwen2.5-VL, RoboBrain 2.0)."""
+    def from_pretrained(cls, path: str | Path, dtype: Any = None, **overrides: Any) -> VlmGRM:
+        """A local folder or a hub id of any Qwen2.5-VL-architecture checkpoint (Qwen2.5-VL, RoboBrain 2.0,
+        Robo-Dopamine-GRM-3B); `overrides` (prompt_format=..., camera_slots=...) replace what the folder records."""
+        options_file = Path(path) / VLM_FILE
+        recorded = json.loads(options_file.read_text()) if options_file.exists() else {}
+        options = VlmOptions(**(recorded | {k: v for k, v in overrides.items() if v is not None}))
+        prompt_format(options.prompt_format, options.camera_slots)  # a bad choice fails before the weights load
         model = Qwen2_5_VLForConditionalGeneration.from_pretrained(path, dtype=dtype)
         processor = Qwen2_5_VLProcessor.from_pretrained(path)
-        options_file = Path(path) / VLM_FILE
-        options = VlmOptions(**json.loads(options_file.read_text())) if options_file.exists() else None
         return cls(model, processor, options)

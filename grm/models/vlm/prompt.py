@@ -1,4 +1,4 @@
-"""The one question template of the VLM GRM, used identically for training and inference.
+"""grm's own question template of the VLM GRM (the `grm` prompt format), used identically for training and inference.
 
 Our own wording, in the spirit of the paper's Fig. 11: the task, a START and a
 GOAL reference picture (from the first view the sample shows), then BEFORE and
@@ -11,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 
 from grm.models.samples import PairSample
-from grm.score_text import format_score
 from grm.vocabulary import VIEW_NAMES
 
 SYSTEM = (
@@ -45,8 +44,3 @@ def hop_messages(sample: PairSample) -> tuple[list[dict], list[np.ndarray]]:
     content.append({"type": "text", "text": QUESTION})
     return [{"role": "system", "content": SYSTEM}, {"role": "user", "content": content}], pictures
 
-
-def answer_text(hop: float) -> str:
-    from grm.hops import hop_percent
-
-    return format_score(hop_percent(hop))

@@ -1,7 +1,7 @@
 """A tiny Qwen2.5-VL built in code (config, a tokenizer trained in code, the real processor), for tests and demos.
 
 Nothing is downloaded: the tokenizer is a byte-level BPE trained on the prompt
-template's own words, with Qwen's special tokens and a chat template.
+templates' own words, with Qwen's special tokens and a chat template.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from transformers import (
     Qwen2VLVideoProcessor,
 )
 
+from grm.authors_prompt import SYSTEM_MESSAGE, USER_PROMPT
 from grm.models.vlm.prompt import QUESTION, SYSTEM, VIEW_NAMES
 
 SPECIAL_TOKENS = ["<|endoftext|>", "<|im_start|>", "<|im_end|>", "<|vision_start|>", "<|vision_end|>",
@@ -35,7 +36,9 @@ def tiny_tokenizer(vocab_size: int = 700) -> PreTrainedTokenizerFast:
     tokenizer.pre_tokenizer = pre_tokenizers.ByteLevel(add_prefix_space=False)
     tokenizer.decoder = decoders.ByteLevel()
     words = [SYSTEM, QUESTION, *VIEW_NAMES.values(), "Task: Reference pictures START GOAL BEFORE AFTER assistant user"]
+    words += [USER_PROMPT, SYSTEM_MESSAGE, "system"]
     words += [f"<score>{p:+d}%</score>" for p in range(-100, 101)] + ["<score>0%</score>"]
+    words += [f"<score>{t / 10:+.1f}%</score>" for t in range(-1000, 1001, 7)]
     trainer = trainers.BpeTrainer(vocab_size=vocab_size, special_tokens=SPECIAL_TOKENS,
                                   initial_alphabet=pre_tokenizers.ByteLevel.alphabet())  # fmt: skip
     tokenizer.train_from_iterator(words * 3, trainer)

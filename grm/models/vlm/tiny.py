@@ -36,7 +36,7 @@ def tiny_tokenizer(vocab_size: int = 700) -> PreTrainedTokenizerFast:
     tokenizer.pre_tokenizer = pre_tokenizers.ByteLevel(add_prefix_space=False)
     tokenizer.decoder = decoders.ByteLevel()
     words = [SYSTEM, QUESTION, *VIEW_NAMES.values(), "Task: Reference pictures START GOAL BEFORE AFTER assistant user"]
-    words += [USER_PROMPT, SYSTEM_MESSAGE, "system"]
+    words += [USER_PROMPT, SYSTEM_MESSAGE, "system"] + ["assistant"] * 40  # one token, as in Qwen's vocabulary
     words += [f"<score>{p:+d}%</score>" for p in range(-100, 101)] + ["<score>0%</score>"]
     words += [f"<score>{t / 10:+.1f}%</score>" for t in range(-1000, 1001, 7)]
     trainer = trainers.BpeTrainer(vocab_size=vocab_size, special_tokens=SPECIAL_TOKENS,

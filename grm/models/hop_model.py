@@ -64,6 +64,10 @@ def load_hop_model(path: Path) -> HopModel:
     path = Path(path)
     if (path / "model" / MODEL_FILE).exists():
         path = path / "model"
+    if not (path / MODEL_FILE).exists() and _is_qwen_vl(path):  # a hub checkpoint as downloaded (Robo-Dopamine-GRM-3B)
+        from grm.models.vlm.model import VlmGRM
+
+        return VlmGRM.from_pretrained(path)
     if not (path / MODEL_FILE).exists():
         raise FileNotFoundError(f"{path} holds no grm model ({MODEL_FILE} missing): pass a trained run or model folder")
     from safetensors import SafetensorError
@@ -76,6 +80,13 @@ def load_hop_model(path: Path) -> HopModel:
             f"{path}: the model is damaged ({why}); save it again (a training run: delete its result.json "
             "and re-run the same `grm train ... --resume`, which writes the model from its last checkpoint)"
         ) from exc
+
+
+def _is_qwen_vl(path: Path) -> bool:
+    try:
+        return json.loads((path / "config.json").read_text()).get("model_type") == "qwen2_5_vl"
+    except (OSError, ValueError):
+        return False
 
 
 def _load(path: Path) -> HopModel:

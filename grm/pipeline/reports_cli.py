@@ -39,12 +39,18 @@ def export_hf(corpus: CorpusOpt, out: OutOpt) -> None:
 
 
 @export_app.command("authors")
-def export_authors(corpus: CorpusOpt, out: OutOpt) -> None:
+def export_authors(
+    corpus: CorpusOpt, out: OutOpt,
+    format: Annotated[str, typer.Option(help="authors: their exact prompt, 8 images, one-decimal answers; "
+                                             "grm: grm's wording and integer answers.")] = "authors",
+    camera_slots: Annotated[str, typer.Option(help="auto, or SLOT=VIEW,... (front, left_wrist, right_wrist): "
+                                                   "which view fills each of their camera slots.")] = "auto",
+) -> None:  # fmt: skip
     """The Robo-Dopamine authors' format: images/ + <split>.json with image paths, question and <score> answer."""
     from grm.pipeline.export.authors import export_authors as run
 
-    with exit_on(*STAGE_ERRORS):
-        counts = run(Corpus(corpus), out)
+    with exit_on(*STAGE_ERRORS, ValueError):
+        counts = run(Corpus(corpus), out, format, camera_slots)
     console.print(f"export authors: {out} {counts}")
 
 

@@ -35,6 +35,14 @@ class TrainArgs:
 @dataclass(frozen=True)
 class VlmTrainOptions:
     model: str = option(help="Qwen2.5-VL-architecture checkpoint: a local folder or a hub id.")
+    prompt_format: str | None = option(
+        None, help="grm | authors | authors-eval (docs/checkpoints.md); default: what --model records, else grm.",
+        cli_type=str, parse=str, show="recorded",
+    )  # fmt: skip
+    camera_slots: str | None = option(
+        None, help="Authors' formats: auto or SLOT=VIEW,... (default: what --model records, else auto).",
+        cli_type=str, parse=str, show="recorded",
+    )  # fmt: skip
     lora: bool = option(True, help="LoRA on the language model's linear layers (--no-lora: full).")
     lora_rank: int = option(16, min=1, help="LoRA rank.")
     lora_alpha: int = 32

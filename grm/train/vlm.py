@@ -28,7 +28,8 @@ def parameter_groups(grm: VlmGRM, options: VlmTrainOptions) -> list[dict]:
 
 
 def prepare_model(options: VlmTrainOptions) -> VlmGRM:
-    grm = VlmGRM.from_pretrained(options.model, dtype=torch.bfloat16 if options.bf16 else None)
+    grm = VlmGRM.from_pretrained(options.model, dtype=torch.bfloat16 if options.bf16 else None,
+                                 prompt_format=options.prompt_format, camera_slots=options.camera_slots)  # fmt: skip
     if options.gradient_checkpointing:
         grm.model.gradient_checkpointing_enable()
         grm.model.config.use_cache = False

@@ -24,8 +24,9 @@ from grm.pipeline.pairs.config import PairConfig
 from grm.pipeline.pairs.stage import build_pairs
 from grm.pipeline.sample import ChunkSizes, SampleConfig, build_states
 from grm.pipeline.stats.report import write_stats
-from grm.score_text import parse_score
+from grm.score_text import parse_score, parse_score_tenths
 from grm.video import FrameReader
+from tests.authors_reference import reference_module
 from tests.builders import CATALOGS, assert_shows, build_raw, requires_fixture
 
 
@@ -84,7 +85,18 @@ def test_exports_load_and_match_the_pairs(fixture_corpus, tmp_path):
     assert row["hop_percent"] == pair["hop_percent"] and row["views"] == pair["views"]
     assert [im.size for im in row["before"]] == [(128, 96)] * 3
 
-    counts = export_authors(fixture_corpus, tmp_path / "authors")
+    counts = export_authors(fixture_corpus, tmp_path / "theirs")  # their exact format: loaded from their files
+    prompt = reference_module("dataset/utils/1_generate_data.py").USER_PROMPT
+    pairs = {p["pair_id"]: p for p in fixture_corpus.read_shards(PAIRS).to_pylist()}
+    for item in (i for split in counts for i in json.loads((tmp_path / "theirs" / f"{split}.json").read_text())):
+        pair = pairs[item["id"]]
+        assert item["conversations"][0] == {"from": "human", "value": prompt.format(task_description=item["task"])}
+        assert parse_score_tenths(item["conversations"][1]["value"]) == pytest.approx(100 * pair["hop"], abs=0.0501)
+        assert len(item["image"]) == 8 and all((tmp_path / "theirs" / path).exists() for path in item["image"])
+        assert [int(p[-10:-4]) for p in item["image"]] == [pair[f"{r}_frame"] for r in ["init"] + ["goal"]
+                                                            + ["before"] * 3 + ["after"] * 3]  # fmt: skip
+
+    counts = export_authors(fixture_corpus, tmp_path / "authors", format="grm")
     items = [i for split in counts for i in json.loads((tmp_path / "authors" / f"{split}.json").read_text())]
     assert len(items) == 160
     for item in items:

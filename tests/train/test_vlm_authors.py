@@ -1,48 +1,28 @@
 """The authors' prompt format against the authors' own files (loaded here, never pasted): text, ids, labels, order."""
 
-import ast
 import copy
-import importlib.util
 import re
-from pathlib import Path
-from typing import Dict, List  # noqa: UP035 (the names their function's annotations use)
 
 import numpy as np
 import pytest
 import torch
 import transformers
+from typer.testing import CliRunner
 
 from grm.authors_prompt import authors_question
 from grm.camera_slots import slot_views
+from grm.cli import app
+from grm.models.hop_model import load_hop_model
 from grm.models.samples import PairSample
 from grm.models.vlm.grammar import AUTHORS_ANSWERS
 from grm.models.vlm.model import VlmGRM, VlmOptions
 from grm.models.vlm.tiny import write_tiny_checkpoint
 from grm.score_text import ScoreFormatError, format_score_tenths, parse_score_tenths
+from tests.authors_reference import REFERENCE, reference_constant, reference_function, reference_module
+from tests.corpus_builders import labelled_raw_corpus
 
-REFERENCE = Path("/work/shared/reference/official-robo-dopamine")
 pytestmark = pytest.mark.skipif(not REFERENCE.exists(), reason="the authors' reference files are not here")
 TASK = "put the red block in the bowl"
-
-
-def reference_module(relative: str):
-    spec = importlib.util.spec_from_file_location(relative.replace("/", "_"), REFERENCE / relative)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def reference_function(relative: str, name: str, **namespace):
-    """One function of a reference file that cannot be imported whole (its imports are not installed here)."""
-    tree = ast.parse((REFERENCE / relative).read_text())
-    node = next(n for n in ast.walk(tree) if isinstance(n, ast.FunctionDef) and n.name == name)
-    exec(compile(ast.Module([node], []), relative, "exec"), namespace)
-    return namespace[name]
-
-
-def reference_constant(relative: str, name: str):
-    tree = ast.parse((REFERENCE / relative).read_text())
-    return next(ast.literal_eval(n.value) for n in tree.body if isinstance(n, ast.Assign) and getattr(n.targets[0], "id", None) == name)
 
 
 @pytest.fixture(scope="module")
@@ -52,7 +32,10 @@ def grm(tmp_path_factory):
 
 def sample(views=("top", "left_wrist", "right_wrist"), hop=0.271):
     rng = np.random.default_rng(3)
-    pictures = {r: [rng.integers(0, 255, (60, 80, 3), dtype=np.uint8) for _ in views] for r in ("init", "goal", "before", "after")}  # noqa: E501
+    pictures = {
+        r: [rng.integers(0, 255, (60, 80, 3), dtype=np.uint8) for _ in views]
+        for r in ("init", "goal", "before", "after")
+    }  # noqa: E501
     return PairSample(TASK, list(views), [True] * len(views), True, True, pictures, hop)
 
 
@@ -85,15 +68,27 @@ def test_pictures_follow_their_order_and_one_camera_fills_every_slot(grm):
     assert all(a is b for a, b in zip(grm.format.pictures(s), expected, strict=True))
     assert slot_views(["front"], [True]) == ("front", "front", "front")
     assert slot_views(["front", "wrist"], [True, True]) == ("front", "wrist", "wrist")
-    assert slot_views(["front", "top", "left_wrist", "right_wrist"], [True] * 4) == ("front", "left_wrist", "right_wrist")
+    assert slot_views(["front", "top", "left_wrist", "right_wrist"], [True] * 4) == (
+        "front",
+        "left_wrist",
+        "right_wrist",
+    )
     assert slot_views(["front", "top"], [True, True], "front=top") == ("top", "front", "front")
 
 
 def test_ids_labels_and_pixels_are_what_their_trainer_builds(grm):
     s = sample()
     batch = grm.collate([s])
-    preprocess = reference_function("train/qwenvl/data/data_qwen.py", "preprocess_qwen_2_visual", copy=copy,
-                                    torch=torch, transformers=transformers, Dict=Dict, List=List, IGNORE_INDEX=-100)
+    preprocess = reference_function(
+        "train/qwenvl/data/data_qwen.py",
+        "preprocess_qwen_2_visual",
+        copy=copy,
+        torch=torch,
+        transformers=transformers,
+        Dict=dict,
+        List=list,
+        IGNORE_INDEX=-100,
+    )
     script = (REFERENCE / "train/scripts/finetune_grm.sh").read_text()
     bounds = {k: int(re.search(rf"--{k} (\d+)", script).group(1)) for k in ("min_pixels", "max_pixels")}
     images = copy.deepcopy(grm.processor.image_processor)
@@ -127,3 +122,20 @@ def test_constrained_answers_in_their_format_always_parse(grm):
     hops = grm.predict(samples)
     assert np.all(np.abs(hops) <= 1) and list(hops) == pytest.approx([parse_score_tenths(a) / 100 for a in answers])
     assert VlmOptions().prompt_format == "grm"
+
+
+@pytest.mark.parametrize("lora", [True, False])
+def test_a_checkpoint_in_their_format_fine_tunes_and_loads_back_in_it(tmp_path, lora):
+    checkpoint = write_tiny_checkpoint(tmp_path / "released")  # a plain Qwen2.5-VL folder, as downloaded
+    (checkpoint / "grm_vlm.json").write_text('{"prompt_format": "authors"}')
+    assert load_hop_model(checkpoint).format.name == "authors"  # what `grm eval report --run` and GRMReward load
+    corpus = labelled_raw_corpus(tmp_path / "c", episodes=4, frames=30)
+    result = CliRunner().invoke(app, [
+        "train", "vlm", "-c", str(corpus.root), "--run", str(tmp_path / "run"), "--model", str(checkpoint),
+        "--max-steps", "2", "--batch-size", "2", "--eval-every", "0", "--workers", "0",
+        "--camera-slots", "left_wrist=wrist", *([] if lora else ["--no-lora"]),
+    ])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    model = load_hop_model(tmp_path / "run")
+    assert model.options.prompt_format == "authors" and model.options.camera_slots == "left_wrist=wrist"
+    assert np.all(np.abs(model.predict([sample()])) <= 1)

@@ -43,4 +43,3 @@ def hop_messages(sample: PairSample) -> tuple[list[dict], list[np.ndarray]]:
             pictures.append(picture)
     content.append({"type": "text", "text": QUESTION})
     return [{"role": "system", "content": SYSTEM}, {"role": "user", "content": content}], pictures
-

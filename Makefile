@@ -33,9 +33,12 @@ demo: $(BIN)/.installed
 	$(BIN)/grm eval trap --out $(DEMO_CORPUS)/reports/semantic-trap
 	$(BIN)/grm eval report --corpus $(DEMO_CORPUS) --run $(DEMO_RUN) --out $(DEMO_CORPUS)/reports/eval
 
+# The browser test runs in a process of its own (bounded): after other tests in the same process it has hung
+# waiting on Playwright while the viewer's software rendering spins; alone it takes about a minute.
 test: $(BIN)/.installed browser
 	$(BIN)/ruff check .
-	$(BIN)/pytest
+	$(BIN)/pytest --ignore=tests/annotate/test_web_browser.py
+	timeout 900 $(BIN)/pytest tests/annotate/test_web_browser.py
 
 # Debian's chromium for the browser tests of `grm annotate serve` (apt-get; nothing to do once installed).
 browser:

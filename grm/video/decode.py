@@ -281,6 +281,9 @@ def _decode_sparse(segment: VideoSegment, wanted: set[int], progress: list[int])
                 yield index[frame.pts], frame
 
     container, stream = _open(segment)
+    # Slice threads only: freeing a frame-threaded decoder after a drain, a flush and corrupt input has deadlocked
+    # in libavcodec (avcodec_free_context waiting on its threads); the pixels are the same either way.
+    stream.thread_type = "SLICE"
     with container:
         ctx = stream.codec_context
         skips = ctx.name in SKIPS_NONREF

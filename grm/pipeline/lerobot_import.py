@@ -31,4 +31,6 @@ def quiet_libav() -> Iterator[None]:
         yield
     finally:
         libav.restore_default_callback = restore
-        libav.set_level(libav.ERROR)
+        # Back to FFmpeg's own printer: PyAV's Python log callback, left installed, deadlocks a frame-threaded
+        # decoder that logs from its threads while the main thread frees it holding the GIL (corrupt videos).
+        restore()

@@ -281,8 +281,8 @@ def _decode_sparse(segment: VideoSegment, wanted: set[int], progress: list[int])
                 yield index[frame.pts], frame
 
     container, stream = _open(segment)
-    # Slice threads only: freeing a frame-threaded decoder after a drain, a flush and corrupt input has deadlocked
-    # in libavcodec (avcodec_free_context waiting on its threads); the pixels are the same either way.
+    # Slice threads only: a frame-threaded decoder that logs from its threads (corrupt input) while PyAV's Python
+    # log callback is installed deadlocks when it is freed (avcodec_free_context under the GIL); same pixels.
     stream.thread_type = "SLICE"
     with container:
         ctx = stream.codec_context

@@ -13,6 +13,7 @@ from grm import stages
 from grm.contracts import EPISODES
 from grm.models.configs import CompactConfig
 from grm.models.hop_model import load_hop_model
+from grm.models.vlm.tiny import write_tiny_checkpoint
 from grm.splits import SplitFractions
 from grm.train.args import TrainArgs
 from grm.train.compact import train_compact
@@ -72,6 +73,7 @@ def demo(tmp_path_factory):
         "next_pictures": at[1],
         "goal_pictures": at[-1],
     }
+    write_tiny_checkpoint(root / "models" / "Robo-Dopamine-GRM-3B")  # a released checkpoint's layout, tiny
     return root, given
 
 
@@ -80,6 +82,7 @@ def test_the_block_runs(where, code, demo, monkeypatch):
     root, given = demo
     monkeypatch.chdir(root)
     namespace = {"__name__": f"doc_{os.path.basename(where)}", **given}
+    code = code.replace('"/models/', f'"{root}/models/')  # the docs' download folder is the test's
     exec(compile(code, where, "exec"), namespace)  # noqa: S102 - the docs' own code
     if "LengthsStage" in namespace:  # docs/architecture.md's new stage: it must also run as a stage
         monkeypatch.setitem(stages.STAGE_DEPENDENCIES, "lengths", ("ingest",))

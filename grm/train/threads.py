@@ -20,8 +20,14 @@ def available_cores() -> int:
 
 
 def training_threads(requested: int, workers: int) -> int:
-    """Torch threads of the training process: `requested`, or (0) the cores left after one per loader worker."""
-    return requested if requested > 0 else max(1, available_cores() - workers)
+    """Torch threads of the training process: `requested`, else OMP_NUM_THREADS when set, else its share of the
+    cores (processes of one launch on this machine share them, LOCAL_WORLD_SIZE) less one per loader worker."""
+    if requested > 0:
+        return requested
+    if os.environ.get("OMP_NUM_THREADS", "").isdigit():
+        return max(1, int(os.environ["OMP_NUM_THREADS"]))
+    processes = int(os.environ.get("LOCAL_WORLD_SIZE", "1") or 1)
+    return max(1, available_cores() // max(1, processes) - workers)
 
 
 def one_thread_worker(_worker: int) -> None:

@@ -44,17 +44,8 @@ def iter_segment_frames(segment: VideoSegment) -> Iterator[tuple[int, av.VideoFr
 
     Stops at the end of the episode's window; a consumer may stop earlier.
     """
-    try:
-        container = av.open(segment.path)
-    except FileNotFoundError as exc:
-        raise VideoDecodeError(f"{segment.path}: video file not found") from exc
-    except (av.error.FFmpegError, OSError) as exc:
-        raise VideoDecodeError(f"{segment.path}: cannot open video ({exc})") from exc
+    container, stream = _open(segment)
     with container:
-        if not container.streams.video:
-            raise VideoDecodeError(f"{segment.path}: no video stream")
-        stream = container.streams.video[0]
-        stream.thread_type = "AUTO"
         last = -1
         try:
             if segment.from_timestamp is None:
@@ -63,8 +54,6 @@ def iter_segment_frames(segment: VideoSegment) -> Iterator[tuple[int, av.VideoFr
                 return
             fps, start, end = segment.fps, segment.from_timestamp, segment.to_timestamp
             half_frame = 0.5 / fps
-            if start > 0:
-                container.seek(int(start / stream.time_base), stream=stream, backward=True)
             for frame in container.decode(stream):
                 if frame.time is None:
                     raise VideoDecodeError(f"{segment.path}: frame without a timestamp; cannot place it")
@@ -200,7 +189,11 @@ def _open(segment: VideoSegment):
     stream = container.streams.video[0]
     stream.thread_type = "AUTO"
     if segment.from_timestamp:
-        container.seek(int(segment.from_timestamp / stream.time_base), stream=stream, backward=True)
+        try:
+            container.seek(int(segment.from_timestamp / stream.time_base), stream=stream, backward=True)
+        except av.error.FFmpegError as exc:
+            container.close()
+            raise VideoDecodeError(f"{segment.path}: decoding failed at the first frame (seek: {exc})") from exc
     return container, stream
 
 
